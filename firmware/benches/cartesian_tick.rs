@@ -14,7 +14,7 @@ use std::hint::black_box;
 use criterion::{Criterion, criterion_group, criterion_main};
 use firmware::cartesian::command::CartesianTarget;
 use firmware::cartesian::{
-    CartesianCommand, CartesianConfig, CartesianTask, Command, JointFeedback, JointHealth, NullspaceLaw,
+    CartesianCommand, CartesianConfig, CartesianTask, Command, JointFeedback, NodeState, NullspaceLaw,
 };
 use nalgebra::SVector;
 use shared_model::elastic::static_motor_position;
@@ -34,7 +34,7 @@ fn trajectory() -> Vec<[JointFeedback; 7]> {
             });
             let theta = static_motor_position(&model, &mut ws, &q);
             core::array::from_fn(|i| JointFeedback {
-                health: JointHealth::Enabled,
+                health: NodeState::Enabled,
                 theta_rad: theta[i],
                 theta_dot_rad_s: 0.01 * (i as f32 + 1.0),
                 tau_nm: model.elastic[i].stiffness * (theta[i] - q[i]),

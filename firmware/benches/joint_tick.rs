@@ -12,7 +12,7 @@ use std::hint::black_box;
 
 use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
 use firmware::joint::{
-    CommandMode, ControlWord, JointCommand, JointConfig, JointController, JointInput, NodeState, SensorSample,
+    ControlWord, JointCommand, JointConfig, JointController, JointInput, Mode, NodeState, SensorSample,
 };
 
 const TICKS: usize = 300;
@@ -54,14 +54,11 @@ fn config() -> JointConfig {
     cfg
 }
 
-fn command(cycle: u16, mode: CommandMode, enable: bool, t: f64) -> JointCommand {
+fn command(cycle: u16, mode: Mode, enable: bool, t: f64) -> JointCommand {
     JointCommand {
         cycle,
         mode,
-        control: ControlWord {
-            enable,
-            ..Default::default()
-        },
+        control: ControlWord::empty().with_enable(enable),
         torque_nm: (10.0 * (2.0 * core::f64::consts::PI * 5.0 * t).sin()) as f32,
         theta_d_rad: (0.02 * (2.0 * core::f64::consts::PI * 2.0 * t).sin()) as f32,
         gravity_nm: 0.0,
@@ -72,7 +69,7 @@ fn command(cycle: u16, mode: CommandMode, enable: bool, t: f64) -> JointCommand 
 
 /// Runs the loop to Enabled in `mode`, then records TICKS ticks; `silent_after` stops the
 /// commands after that many recorded ticks (watchdog → Hold → controlled stop).
-fn record(mode: CommandMode, silent_after: usize) -> (JointController, Vec<JointInput>, NodeState) {
+fn record(mode: Mode, silent_after: usize) -> (JointController, Vec<JointInput>, NodeState) {
     let mut ctrl = JointController::new(config()).unwrap();
     let mut plant = Joint {
         k: 8000.0,
@@ -118,9 +115,9 @@ fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("joint_tick");
     g.throughput(Throughput::Elements(TICKS as u64));
     let cases = [
-        ("torque_mode", CommandMode::Torque, TICKS, NodeState::Enabled),
-        ("impedance_mode", CommandMode::Impedance, TICKS, NodeState::Enabled),
-        ("watchdog_hold_then_stop", CommandMode::Torque, 30, NodeState::Hold),
+        ("torque_mode", Mode::Torque, TICKS, NodeState::Enabled),
+        ("impedance_mode", Mode::Impedance, TICKS, NodeState::Enabled),
+        ("watchdog_hold_then_stop", Mode::Torque, 30, NodeState::Hold),
     ];
     for (name, mode, silent_after, end_state) in cases {
         let (start, inputs, last) = record(mode, silent_after);

@@ -4,8 +4,8 @@
 
 use firmware::cartesian::command::CartesianTarget;
 use firmware::cartesian::{
-    CartesianCommand, CartesianConfig, CartesianTask, Command, HoldReason, JointFeedback, JointHealth, JointMode,
-    OuterLoop, TaskState,
+    CartesianCommand, CartesianConfig, CartesianTask, Command, HoldReason, JointFeedback, Mode, NodeState, OuterLoop,
+    TaskState,
 };
 use nalgebra::{SVector, Vector3};
 use shared_model::elastic::static_motor_position;
@@ -14,7 +14,7 @@ use shared_model::{Workspace, presets};
 
 const Q0: [f32; 7] = [0.1, 0.8, -0.1, 1.2, 0.1, 1.14, 0.1];
 
-fn feedback_at(q: &[f32; 7], health: JointHealth) -> [JointFeedback; 7] {
+fn feedback_at(q: &[f32; 7], health: NodeState) -> [JointFeedback; 7] {
     let model = presets::lwr2().unwrap().cast::<f32>();
     let mut ws = Workspace::new();
     let qv = SVector::<f32, 7>::from_column_slice(q);
@@ -31,7 +31,7 @@ fn feedback_at(q: &[f32; 7], health: JointHealth) -> [JointFeedback; 7] {
 fn task_with(cmd: CartesianCommand<7>) -> (CartesianTask<7>, [JointFeedback; 7]) {
     let model = presets::lwr2().unwrap().cast::<f32>();
     let mut task = CartesianTask::new(CartesianConfig::from_model(&model)).unwrap();
-    let fb = feedback_at(&Q0, JointHealth::Ready);
+    let fb = feedback_at(&Q0, NodeState::Ready);
     assert!(!task.tick(&fb).enable, "not enabled before enable()");
     task.command(&Command::Cartesian(cmd)).unwrap();
     task.enable();
@@ -50,8 +50,8 @@ fn g_at(q: &[f32; 7]) -> SVector<f64, 7> {
 fn at_rest_both_outer_loops_command_the_gravity_torque() {
     let g = g_at(&Q0);
     for (outer, mode) in [
-        (OuterLoop::PassivityBased, JointMode::Torque),
-        (OuterLoop::SingularPerturbation, JointMode::DesiredTorque),
+        (OuterLoop::PassivityBased, Mode::Torque),
+        (OuterLoop::SingularPerturbation, Mode::DesiredTorque),
     ] {
         let mut cmd = CartesianCommand::diagonal([800.0, 5000.0, 5000.0, 300.0, 300.0, 300.0]);
         cmd.outer_loop = outer;
@@ -86,7 +86,7 @@ fn the_stiffness_torque_restores_the_equilibrium() {
     let mut moved = Q0;
     moved[1] += 0.01;
     moved[3] -= 0.02;
-    let fb = feedback_at(&moved, JointHealth::Enabled);
+    let fb = feedback_at(&moved, NodeState::Enabled);
     let out = task.tick(&fb);
     let g = g_at(&moved);
     let dq = SVector::<f64, 7>::from_fn(|i, _| (moved[i] - Q0[i]) as f64);
@@ -148,7 +148,7 @@ fn bad_feedback_and_joint_faults_hold_the_arm() {
     let out = task.tick(&bad);
     assert_eq!(task.status().state, TaskState::Hold(HoldReason::BadFeedback));
     for (s, g) in out.joints.iter().zip(good.joints.iter()) {
-        assert_eq!(s.mode, JointMode::Hold);
+        assert_eq!(s.mode, Mode::Hold);
         assert!(s.gravity_nm.is_finite());
         assert_eq!(s.gravity_nm, g.gravity_nm, "the hold carries the last gravity torque");
     }
@@ -161,10 +161,10 @@ fn bad_feedback_and_joint_faults_hold_the_arm() {
     assert!(matches!(task.status().state, TaskState::Cartesian(_)));
     // A faulted joint.
     let mut faulted = fb;
-    faulted[5].health = JointHealth::Faulted;
+    faulted[5].health = NodeState::Fault;
     let out = task.tick(&faulted);
     assert_eq!(task.status().state, TaskState::Hold(HoldReason::JointFault));
-    assert!(out.joints.iter().all(|s| s.mode == JointMode::Hold));
+    assert!(out.joints.iter().all(|s| s.mode == Mode::Hold));
 }
 
 #[test]
@@ -187,7 +187,7 @@ fn the_tick_is_a_pure_function_of_its_inputs() {
     let mut b = a.clone();
     let mut moved = Q0;
     moved[4] += 0.05;
-    let fb2 = feedback_at(&moved, JointHealth::Enabled);
+    let fb2 = feedback_at(&moved, NodeState::Enabled);
     for f in [&fb, &fb2, &fb2, &fb] {
         assert_eq!(a.tick(f), b.tick(f));
     }
@@ -209,7 +209,7 @@ fn singularity_avoidance_pushes_away_from_the_singular_pose() {
     let run = |avoid: Option<(f32, f32)>| {
         let model = presets::lwr2().unwrap().cast::<f32>();
         let mut task = CartesianTask::new(CartesianConfig::from_model(&model)).unwrap();
-        let fb = feedback_at(&q_near, JointHealth::Ready);
+        let fb = feedback_at(&q_near, NodeState::Ready);
         task.tick(&fb);
         let mut cmd = CartesianCommand::diagonal([800.0, 800.0, 800.0, 100.0, 100.0, 100.0]);
         cmd.compensate_joint_elasticity = false;

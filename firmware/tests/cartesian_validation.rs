@@ -6,7 +6,7 @@ use firmware::cartesian::command::{CartesianTarget, DampingSpec, JointImpedanceC
 use firmware::cartesian::joint_impedance::GainError;
 use firmware::cartesian::validation::{Active, Field};
 use firmware::cartesian::{
-    CartesianCommand, CartesianConfig, CartesianTask, Command, JointFeedback, JointHealth, NullspaceLaw, Reject,
+    CartesianCommand, CartesianConfig, CartesianTask, Command, JointFeedback, NodeState, NullspaceLaw, Reject,
 };
 use nalgebra::SVector;
 use shared_model::elastic::static_motor_position;
@@ -21,7 +21,7 @@ fn feedback_at(q: &[f32; 7]) -> [JointFeedback; 7] {
     let qv = SVector::<f32, 7>::from_column_slice(q);
     let theta = static_motor_position(&model, &mut ws, &qv);
     core::array::from_fn(|i| JointFeedback {
-        health: JointHealth::Ready,
+        health: NodeState::Ready,
         theta_rad: theta[i],
         theta_dot_rad_s: 0.0,
         tau_nm: model.elastic[i].stiffness * (theta[i] - qv[i]),
@@ -334,7 +334,7 @@ fn no_command_is_accepted_before_the_configuration_is_known() {
     // Reports of joints that are still off do not count.
     let mut fb = feedback_at(&Q0);
     for f in fb.iter_mut() {
-        f.health = JointHealth::Off;
+        f.health = NodeState::Disabled;
     }
     task.tick(&fb);
     assert_eq!(task.command(&Command::Cartesian(base())), Err(Reject::NoFeedback));

@@ -7,24 +7,24 @@ mod common;
 
 use common::{Rig, TinyJoint, command, one_link_config};
 use firmware::joint::{
-    CommandMode, ConfigError, FaultCode, JointCommand, JointController, JointInput, LimitFlags, NodeState,
-    RejectReason, SensorSample,
+    ConfigError, FaultCode, JointCommand, JointController, JointInput, LimitFlags, Mode, NodeState, RejectReason,
+    SensorSample,
 };
 
 #[test]
 fn motor_stays_off_until_seeded_and_enabled_with_a_rising_edge() {
     let mut rig = Rig::new(one_link_config(), TinyJoint::one_link());
-    let out = rig.tick(&mut |c| Some(command(c, CommandMode::Torque, true, 1.0)));
+    let out = rig.tick(&mut |c| Some(command(c, Mode::Torque, true, 1.0)));
     assert_eq!(out.report.node_state, NodeState::Disabled);
     assert_eq!(out.tau_m_nm, 0.0);
     // Enable held high from power-up never enables.
-    let out = rig.run(30, &mut |c| Some(command(c, CommandMode::Torque, true, 1.0)));
+    let out = rig.run(30, &mut |c| Some(command(c, Mode::Torque, true, 1.0)));
     assert_eq!(out.report.node_state, NodeState::Ready);
     assert_eq!(out.tau_m_nm, 0.0);
-    rig.run(3, &mut |c| Some(command(c, CommandMode::Torque, false, 1.0)));
-    let out = rig.run(3, &mut |c| Some(command(c, CommandMode::Torque, true, 1.0)));
+    rig.run(3, &mut |c| Some(command(c, Mode::Torque, false, 1.0)));
+    let out = rig.run(3, &mut |c| Some(command(c, Mode::Torque, true, 1.0)));
     assert_eq!(out.report.node_state, NodeState::Enabled);
-    assert_eq!(out.report.mode, CommandMode::Torque);
+    assert_eq!(out.report.mode, Mode::Torque);
     assert!(out.tau_m_nm > 0.0);
 }
 
@@ -37,11 +37,11 @@ fn torque_loop_realises_the_inertia_shaping_law() {
     let ratio = cfg.rotor_inertia_kg_m2 / cfg.apparent_inertia_kg_m2();
     let d_bar = cfg.torque_gains.d_bar_s;
     let mut rig = Rig::new(cfg, TinyJoint::one_link());
-    rig.enable(CommandMode::Torque, 0.0);
+    rig.enable(Mode::Torque, 0.0);
     let mut worst: f32 = 0.0;
     for k in 0..600 {
         let u = if k < 300 { 0.8 } else { -0.5 };
-        let out = rig.tick(&mut |c| Some(command(c, CommandMode::Torque, true, u)));
+        let out = rig.tick(&mut |c| Some(command(c, Mode::Torque, true, u)));
         let r = out.report;
         let expected = ratio * r.u_nm + (1.0 - ratio) * r.tau_nm - d_bar * r.tau_dot_nm_s;
         worst = worst.max((out.tau_m_nm - expected).abs());
@@ -55,13 +55,13 @@ fn watchdog_holds_within_three_ms_and_stops_after_the_configured_time() {
     let cfg = one_link_config();
     let stop_ticks = (cfg.supervision.stop_delay_s * 3000.0).round() as u32;
     let mut rig = Rig::new(cfg, TinyJoint::one_link());
-    rig.enable(CommandMode::Torque, 2.0);
+    rig.enable(Mode::Torque, 2.0);
     // Spin the link up, then the central tier goes silent right after a command.
-    rig.run(2999, &mut |c| Some(command(c, CommandMode::Torque, true, 2.0)));
+    rig.run(2999, &mut |c| Some(command(c, Mode::Torque, true, 2.0)));
     while !rig.now.is_multiple_of(3) {
-        rig.tick(&mut |c| Some(command(c, CommandMode::Torque, true, 2.0)));
+        rig.tick(&mut |c| Some(command(c, Mode::Torque, true, 2.0)));
     }
-    rig.tick(&mut |c| Some(command(c, CommandMode::Torque, true, 2.0)));
+    rig.tick(&mut |c| Some(command(c, Mode::Torque, true, 2.0)));
     let last_cmd = rig.now - 1;
     assert!(rig.plant.qd > 0.2, "moving: {}", rig.plant.qd);
     let tau_max = rig.ctrl.config().limits.tau_m_max_nm;
@@ -97,11 +97,11 @@ fn watchdog_holds_within_three_ms_and_stops_after_the_configured_time() {
 #[test]
 fn a_command_on_the_last_due_tick_keeps_the_joint_enabled() {
     let mut rig = Rig::new(one_link_config(), TinyJoint::one_link());
-    rig.enable(CommandMode::Torque, 0.5);
+    rig.enable(Mode::Torque, 0.5);
     while !rig.now.is_multiple_of(3) {
-        rig.tick(&mut |c| Some(command(c, CommandMode::Torque, true, 0.5)));
+        rig.tick(&mut |c| Some(command(c, Mode::Torque, true, 0.5)));
     }
-    rig.tick(&mut |c| Some(command(c, CommandMode::Torque, true, 0.5)));
+    rig.tick(&mut |c| Some(command(c, Mode::Torque, true, 0.5)));
     // Two cycles lost, the third arrives on its tick (+9): still Enabled, flagged late before.
     for k in 1..9 {
         let out = rig.tick_with(rig.plant.sample(), None);
@@ -109,10 +109,7 @@ fn a_command_on_the_last_due_tick_keeps_the_joint_enabled() {
         assert_eq!(out.report.limits.contains(LimitFlags::COMMAND_LATE), k >= 3, "tick {k}");
     }
     rig.cycle = rig.cycle.wrapping_add(3);
-    let out = rig.tick_with(
-        rig.plant.sample(),
-        Some(command(rig.cycle, CommandMode::Torque, true, 0.5)),
-    );
+    let out = rig.tick_with(rig.plant.sample(), Some(command(rig.cycle, Mode::Torque, true, 0.5)));
     assert_eq!(out.report.node_state, NodeState::Enabled);
     assert_eq!(out.report.watchdog_trips, 0);
 }
@@ -121,18 +118,18 @@ fn a_command_on_the_last_due_tick_keeps_the_joint_enabled() {
 fn nan_command_is_rejected_counted_and_changes_nothing() {
     let mut a = Rig::new(one_link_config(), TinyJoint::one_link());
     let mut b = Rig::new(one_link_config(), TinyJoint::one_link());
-    a.enable(CommandMode::Torque, 1.0);
-    b.enable(CommandMode::Torque, 1.0);
+    a.enable(Mode::Torque, 1.0);
+    b.enable(Mode::Torque, 1.0);
     let bad = [f32::NAN, f32::INFINITY, f32::NEG_INFINITY];
     for (i, x) in bad.iter().enumerate() {
         // a: a non-finite command in the cycle; b: no command at all. Same output.
-        a.run(3, &mut |c| Some(command(c, CommandMode::Torque, true, 1.0)));
-        b.run(3, &mut |c| Some(command(c, CommandMode::Torque, true, 1.0)));
+        a.run(3, &mut |c| Some(command(c, Mode::Torque, true, 1.0)));
+        b.run(3, &mut |c| Some(command(c, Mode::Torque, true, 1.0)));
         while !a.now.is_multiple_of(3) {
             a.tick(&mut |_| None);
             b.tick(&mut |_| None);
         }
-        let oa = a.tick(&mut |c| Some(command(c, CommandMode::Torque, true, *x)));
+        let oa = a.tick(&mut |c| Some(command(c, Mode::Torque, true, *x)));
         let ob = b.tick(&mut |_| None);
         assert_eq!(oa.tau_m_nm, ob.tau_m_nm);
         assert_eq!(oa.report.rejected_commands, i as u32 + 1);
@@ -145,7 +142,7 @@ fn nan_command_is_rejected_counted_and_changes_nothing() {
         let o = a.tick(&mut |c| {
             Some(JointCommand {
                 gravity_nm: f32::NAN,
-                ..command(c, CommandMode::Torque, true, 1.0)
+                ..command(c, Mode::Torque, true, 1.0)
             })
         });
         assert!(o.tau_m_nm.abs() <= tau_max);
@@ -157,18 +154,18 @@ fn nan_command_is_rejected_counted_and_changes_nothing() {
 #[test]
 fn out_of_range_and_stale_commands_are_rejected_duplicates_ignored() {
     let mut rig = Rig::new(one_link_config(), TinyJoint::one_link());
-    rig.enable(CommandMode::Torque, 0.0);
+    rig.enable(Mode::Torque, 0.0);
     let max = rig.ctrl.config().acceptance.torque_max_nm;
-    let out = rig.tick(&mut |c| Some(command(c, CommandMode::Torque, true, 1.01 * max)));
+    let out = rig.tick(&mut |c| Some(command(c, Mode::Torque, true, 1.01 * max)));
     assert_eq!(out.report.last_reject, RejectReason::TorqueRange);
     assert_eq!(out.report.rejected_commands, 1);
     let s = rig.plant.sample();
     let cycle = rig.last.report.cycle;
     // The same cycle again: silently ignored.
-    let out = rig.tick_with(s, Some(command(cycle, CommandMode::Torque, true, 0.5)));
+    let out = rig.tick_with(s, Some(command(cycle, Mode::Torque, true, 0.5)));
     assert_eq!(out.report.rejected_commands, 1);
     // An older cycle: stale.
-    let out = rig.tick_with(s, Some(command(cycle.wrapping_sub(2), CommandMode::Torque, true, 0.5)));
+    let out = rig.tick_with(s, Some(command(cycle.wrapping_sub(2), Mode::Torque, true, 0.5)));
     assert_eq!(out.report.rejected_commands, 2);
     assert_eq!(out.report.last_reject, RejectReason::StaleCycle);
     // An impedance set-point far from the joint: rejected, not a jump.
@@ -176,19 +173,19 @@ fn out_of_range_and_stale_commands_are_rejected_duplicates_ignored() {
     let far = JointCommand {
         theta_d_rad: s.theta_rad + 1.0,
         stiffness_nm_per_rad: 10.0,
-        ..command(cycle.wrapping_add(1), CommandMode::Impedance, true, 0.0)
+        ..command(cycle.wrapping_add(1), Mode::Impedance, true, 0.0)
     };
     let out = rig.tick_with(s, Some(far));
     assert_eq!(out.report.last_reject, RejectReason::PositionError);
-    assert_eq!(out.report.mode, CommandMode::Torque);
+    assert_eq!(out.report.mode, Mode::Torque);
 }
 
 #[test]
 fn commands_are_ramp_interpolated_to_the_tick_rate() {
     let mut rig = Rig::new(one_link_config(), TinyJoint::one_link());
-    rig.enable(CommandMode::Torque, 0.0);
+    rig.enable(Mode::Torque, 0.0);
     while !rig.now.is_multiple_of(3) {
-        rig.tick(&mut |c| Some(command(c, CommandMode::Torque, true, 0.0)));
+        rig.tick(&mut |c| Some(command(c, Mode::Torque, true, 0.0)));
     }
     // A 1 kHz ramp of 0.3 N m per cycle: the 3 kHz u must be the linear interpolation, 2 ticks late.
     let mut n = 0.0f32;
@@ -196,7 +193,7 @@ fn commands_are_ramp_interpolated_to_the_tick_rate() {
     for _ in 0..30 {
         let out = rig.tick(&mut |c| {
             n += 1.0;
-            Some(command(c, CommandMode::Torque, true, 0.3 * n))
+            Some(command(c, Mode::Torque, true, 0.3 * n))
         });
         us.push(out.report.u_nm);
     }
@@ -209,38 +206,38 @@ fn commands_are_ramp_interpolated_to_the_tick_rate() {
 #[test]
 fn encoder_jump_latches_a_fault_with_the_motor_off_until_cleared() {
     let mut rig = Rig::new(one_link_config(), TinyJoint::one_link());
-    rig.enable(CommandMode::Torque, 1.0);
+    rig.enable(Mode::Torque, 1.0);
     let mut s = rig.plant.sample();
     s.theta_rad += 0.05;
     let out = rig.tick_with(s, None);
     assert_eq!(out.report.node_state, NodeState::Fault);
-    assert_eq!(out.report.fault, FaultCode::EncoderJump);
+    assert_eq!(out.report.fault, FaultCode::ENCODER_JUMP);
     assert_eq!(out.tau_m_nm, 0.0);
     assert_eq!(out.report.fault_count, 1);
     // Latched: good samples and commands do not clear it.
-    let out = rig.run(30, &mut |c| Some(command(c, CommandMode::Torque, true, 1.0)));
-    assert_eq!(out.report.fault, FaultCode::EncoderJump);
+    let out = rig.run(30, &mut |c| Some(command(c, Mode::Torque, true, 1.0)));
+    assert_eq!(out.report.fault, FaultCode::ENCODER_JUMP);
     // A clear-fault edge does: back to Disabled, then Ready after seeding.
-    let mut clr = command(0, CommandMode::Disabled, false, 0.0);
-    clr.control.clear_fault = true;
+    let mut clr = command(0, Mode::Disabled, false, 0.0);
+    clr.control |= firmware::joint::ControlWord::CLEAR_FAULT;
     let out = rig.run(3, &mut |c| Some(JointCommand { cycle: c, ..clr }));
     assert!(matches!(out.report.node_state, NodeState::Disabled | NodeState::Ready));
-    let out = rig.run(12, &mut |c| Some(command(c, CommandMode::Disabled, false, 0.0)));
+    let out = rig.run(12, &mut |c| Some(command(c, Mode::Disabled, false, 0.0)));
     assert_eq!(out.report.node_state, NodeState::Ready);
-    assert_eq!(out.report.fault, FaultCode::None);
+    assert_eq!(out.report.fault, FaultCode::NONE);
     assert_eq!(out.report.fault_count, 1);
 }
 
 fn fault_after(mut corrupt: impl FnMut(u32, &mut SensorSample), ticks: u32) -> (FaultCode, u32, f32) {
     let mut rig = Rig::new(one_link_config(), TinyJoint::one_link());
-    rig.enable(CommandMode::Torque, 1.0);
+    rig.enable(Mode::Torque, 1.0);
     let mut max_tau: f32 = 0.0;
     for k in 0..ticks {
         let mut s = rig.plant.sample();
         corrupt(k, &mut s);
         let cmd = (rig.now.is_multiple_of(3)).then(|| {
             rig.cycle = rig.cycle.wrapping_add(1);
-            command(rig.cycle, CommandMode::Torque, true, 1.0)
+            command(rig.cycle, Mode::Torque, true, 1.0)
         });
         let out = rig.tick_with(s, cmd);
         max_tau = max_tau.max(out.tau_m_nm.abs());
@@ -248,7 +245,7 @@ fn fault_after(mut corrupt: impl FnMut(u32, &mut SensorSample), ticks: u32) -> (
             return (out.report.fault, k, max_tau);
         }
     }
-    (FaultCode::None, ticks, max_tau)
+    (FaultCode::NONE, ticks, max_tau)
 }
 
 #[test]
@@ -256,15 +253,15 @@ fn torque_sensor_faults_are_detected() {
     let full = one_link_config().sensors.tau_full_scale_nm;
     assert_eq!(
         fault_after(|_, s| s.tau_valid = false, 5).0,
-        FaultCode::TorqueSensorInvalid
+        FaultCode::TORQUE_SENSOR_INVALID
     );
     assert_eq!(
         fault_after(|_, s| s.tau_nm = f32::NAN, 5).0,
-        FaultCode::TorqueSensorInvalid
+        FaultCode::TORQUE_SENSOR_INVALID
     );
     assert_eq!(
         fault_after(|_, s| s.tau_nm = full, 5).0,
-        FaultCode::TorqueSensorSaturated
+        FaultCode::TORQUE_SENSOR_SATURATED
     );
     assert_eq!(
         fault_after(
@@ -274,7 +271,7 @@ fn torque_sensor_faults_are_detected() {
             100
         )
         .0,
-        FaultCode::TorqueSensorJump
+        FaultCode::TORQUE_SENSOR_JUMP
     );
     // Stuck at the reading of tick 0 while the loop pushes: detected after `stuck_ticks`.
     let mut stuck = None;
@@ -285,12 +282,12 @@ fn torque_sensor_faults_are_detected() {
         },
         1000,
     );
-    assert_eq!(code, FaultCode::TorqueSensorStuck);
+    assert_eq!(code, FaultCode::TORQUE_SENSOR_STUCK);
     let stuck_ticks = u32::from(one_link_config().sensors.stuck_ticks);
     assert!(k + 1 >= stuck_ticks && k < stuck_ticks + 5, "after {k} ticks");
     // A slowly growing offset (drift) that no jump check sees: the momentum residual does.
     let (code, k, max_tau) = fault_after(|k, s| s.tau_nm -= 2e-4 * k as f32, 6000);
-    assert_eq!(code, FaultCode::TorqueSensorImplausible, "after {k} ticks");
+    assert_eq!(code, FaultCode::TORQUE_SENSOR_IMPLAUSIBLE, "after {k} ticks");
     assert!(max_tau <= one_link_config().limits.tau_m_max_nm);
 }
 
@@ -298,11 +295,11 @@ fn torque_sensor_faults_are_detected() {
 fn an_external_link_torque_is_not_a_sensor_fault() {
     // The residual watches the motor equation, which a link-side load does not enter.
     let mut rig = Rig::new(one_link_config(), TinyJoint::one_link());
-    rig.enable(CommandMode::Torque, 0.0);
+    rig.enable(Mode::Torque, 0.0);
     let mut worst: f32 = 0.0;
     for k in 0..6000 {
         rig.plant.tau_ext = if (1000..3000).contains(&k) { -3.0 } else { 0.0 };
-        let out = rig.tick(&mut |c| Some(command(c, CommandMode::Torque, true, 0.0)));
+        let out = rig.tick(&mut |c| Some(command(c, Mode::Torque, true, 0.0)));
         worst = worst.max(out.report.residual_nm.abs());
     }
     assert_eq!(rig.last.report.node_state, NodeState::Enabled);
@@ -314,30 +311,30 @@ fn an_external_link_torque_is_not_a_sensor_fault() {
 fn encoder_and_link_encoder_faults_are_detected() {
     assert_eq!(
         fault_after(|_, s| s.theta_valid = false, 5).0,
-        FaultCode::EncoderInvalid
+        FaultCode::ENCODER_INVALID
     );
     assert_eq!(
         fault_after(|_, s| s.theta_rad = f32::INFINITY, 5).0,
-        FaultCode::EncoderInvalid
+        FaultCode::ENCODER_INVALID
     );
     // A consistent link encoder is fine; an inconsistent one is a fault.
     let ok = fault_after(|_, s| s.q_link_rad = Some(s.theta_rad - s.tau_nm / 100.0), 300);
-    assert_eq!(ok.0, FaultCode::None);
+    assert_eq!(ok.0, FaultCode::NONE);
     let bad = fault_after(|_, s| s.q_link_rad = Some(s.theta_rad - s.tau_nm / 100.0 + 0.1), 10);
-    assert_eq!(bad.0, FaultCode::LinkEncoderMismatch);
+    assert_eq!(bad.0, FaultCode::LINK_ENCODER_MISMATCH);
 }
 
 #[test]
 fn sensor_fault_reaction_is_gravity_plus_damping_and_bounded() {
     let mut rig = Rig::new(one_link_config(), TinyJoint::one_link());
-    rig.enable(CommandMode::Torque, 2.0);
-    rig.run(3000, &mut |c| Some(command(c, CommandMode::Torque, true, 2.0)));
+    rig.enable(Mode::Torque, 2.0);
+    rig.run(3000, &mut |c| Some(command(c, Mode::Torque, true, 2.0)));
     let d = rig.ctrl.config().supervision.fault_damping_nms_per_rad;
     let v0 = rig.plant.thetad;
     let mut s = rig.plant.sample();
     s.tau_valid = false;
     let out = rig.tick_with(s, None);
-    assert_eq!(out.report.fault, FaultCode::TorqueSensorInvalid);
+    assert_eq!(out.report.fault, FaultCode::TORQUE_SENSOR_INVALID);
     // No gravity command was given (0): pure motor damping on the filtered θ̇, within the limit.
     let max = rig.ctrl.config().limits.tau_m_max_nm;
     let expected = (-d * out.report.theta_dot_rad_s).clamp(-max, max);
@@ -351,11 +348,11 @@ fn position_wall_stops_the_joint_before_the_limit() {
     cfg.limits.q_max_rad = 0.3;
     let zone = cfg.limits.position_zone_rad;
     let mut rig = Rig::new(cfg, TinyJoint::one_link());
-    rig.enable(CommandMode::Torque, 0.5);
+    rig.enable(Mode::Torque, 0.5);
     let mut q_max = f64::MIN;
     let mut walled = false;
     for _ in 0..30_000 {
-        let out = rig.tick(&mut |c| Some(command(c, CommandMode::Torque, true, 0.5)));
+        let out = rig.tick(&mut |c| Some(command(c, Mode::Torque, true, 0.5)));
         q_max = q_max.max(rig.plant.q);
         walled |= out.report.limits.contains(LimitFlags::POSITION);
         assert_ne!(out.report.node_state, NodeState::Fault);
@@ -376,11 +373,11 @@ fn overspeed_is_damped_then_a_fault() {
     cfg.limits.qd_max_rad_s = 0.5;
     cfg.limits.overspeed_damping_nms_per_rad = 30.0;
     let mut rig = Rig::new(cfg, TinyJoint::one_link());
-    rig.enable(CommandMode::Torque, 1.0);
+    rig.enable(Mode::Torque, 1.0);
     let mut damped = false;
-    let mut fault = FaultCode::None;
+    let mut fault = FaultCode::NONE;
     for _ in 0..18_000 {
-        let out = rig.tick(&mut |c| Some(command(c, CommandMode::Torque, true, 1.0)));
+        let out = rig.tick(&mut |c| Some(command(c, Mode::Torque, true, 1.0)));
         damped |= out.report.limits.contains(LimitFlags::VELOCITY);
         if out.report.node_state == NodeState::Fault {
             fault = out.report.fault;
@@ -389,7 +386,7 @@ fn overspeed_is_damped_then_a_fault() {
     }
     assert!(damped);
     // 1 N m against the 30 N m s/rad over-speed damper settles at 0.5 + 1/30 rad/s: no fault...
-    assert_eq!(fault, FaultCode::None);
+    assert_eq!(fault, FaultCode::NONE);
     assert!(
         (rig.plant.thetad - (0.5 + 1.0 / 30.0)).abs() < 0.01,
         "θ̇ = {}",
@@ -397,8 +394,8 @@ fn overspeed_is_damped_then_a_fault() {
     );
     // ...but an outside push beyond it is.
     rig.plant.tau_ext = 30.0;
-    let out = rig.run(30_000, &mut |c| Some(command(c, CommandMode::Torque, true, 1.0)));
-    assert_eq!(out.report.fault, FaultCode::OverSpeed);
+    let out = rig.run(30_000, &mut |c| Some(command(c, Mode::Torque, true, 1.0)));
+    assert_eq!(out.report.fault, FaultCode::OVER_VELOCITY);
 }
 
 #[test]
@@ -406,10 +403,10 @@ fn torque_limit_clamps_and_flags() {
     let mut rig = Rig::new(one_link_config(), TinyJoint::one_link());
     rig.plant.locked = true;
     let max = rig.ctrl.config().limits.tau_m_max_nm;
-    rig.enable(CommandMode::Torque, 0.0);
-    let out = rig.run(3, &mut |c| Some(command(c, CommandMode::Torque, true, 1.2 * max)));
+    rig.enable(Mode::Torque, 0.0);
+    let out = rig.run(3, &mut |c| Some(command(c, Mode::Torque, true, 1.2 * max)));
     assert_eq!(out.tau_m_nm, max);
-    assert!(out.report.limits.contains(LimitFlags::TORQUE));
+    assert!(out.report.limits.contains(LimitFlags::MOTOR_TORQUE));
 }
 
 #[test]
@@ -426,12 +423,12 @@ fn joint_impedance_gives_the_series_stiffness_of_seed_002_eq_7_7() {
             stiffness_nm_per_rad: k_theta,
             damping_nms_per_rad: d_theta,
             theta_d_rad: 0.0,
-            ..command(c, CommandMode::Impedance, true, 0.0)
+            ..command(c, Mode::Impedance, true, 0.0)
         })
     };
-    rig.run(12, &mut |c| Some(command(c, CommandMode::Impedance, false, 0.0)));
+    rig.run(12, &mut |c| Some(command(c, Mode::Impedance, false, 0.0)));
     rig.run(30, &mut { imp });
-    assert_eq!(rig.last.report.mode, CommandMode::Impedance);
+    assert_eq!(rig.last.report.mode, Mode::Impedance);
     rig.plant.tau_ext = 1.2;
     rig.run(60_000, &mut { imp });
     let stiffness = rig.plant.tau_ext / rig.plant.q;
@@ -445,22 +442,22 @@ fn joint_impedance_gives_the_series_stiffness_of_seed_002_eq_7_7() {
 #[test]
 fn quick_stop_brings_the_joint_to_standstill_and_needs_re_enabling() {
     let mut rig = Rig::new(one_link_config(), TinyJoint::one_link());
-    rig.enable(CommandMode::Torque, 2.0);
-    rig.run(3000, &mut |c| Some(command(c, CommandMode::Torque, true, 2.0)));
-    let mut qs = command(0, CommandMode::Torque, true, 2.0);
-    qs.control.quick_stop = true;
+    rig.enable(Mode::Torque, 2.0);
+    rig.run(3000, &mut |c| Some(command(c, Mode::Torque, true, 2.0)));
+    let mut qs = command(0, Mode::Torque, true, 2.0);
+    qs.control |= firmware::joint::ControlWord::QUICK_STOP;
     let out = rig.run(3, &mut |c| Some(JointCommand { cycle: c, ..qs }));
     assert_eq!(out.report.node_state, NodeState::Hold);
     assert!(out.report.stopping);
     let max = rig.ctrl.config().limits.tau_m_max_nm;
     for _ in 0..60_000 {
-        let out = rig.tick(&mut |c| Some(command(c, CommandMode::Torque, true, 2.0)));
+        let out = rig.tick(&mut |c| Some(command(c, Mode::Torque, true, 2.0)));
         assert!(out.tau_m_nm.abs() <= max);
         assert_eq!(out.report.node_state, NodeState::Hold);
     }
     assert!(rig.plant.thetad.abs() < 1e-3 && rig.plant.qd.abs() < 1e-3);
-    rig.run(3, &mut |c| Some(command(c, CommandMode::Torque, false, 0.0)));
-    let out = rig.run(3, &mut |c| Some(command(c, CommandMode::Torque, true, 0.0)));
+    rig.run(3, &mut |c| Some(command(c, Mode::Torque, false, 0.0)));
+    let out = rig.run(3, &mut |c| Some(command(c, Mode::Torque, true, 0.0)));
     assert_eq!(out.report.node_state, NodeState::Enabled);
 }
 
@@ -513,8 +510,8 @@ fn bad_configurations_are_refused_with_the_field_name() {
 fn a_tick_counter_wrap_does_not_trip_the_watchdog() {
     let mut rig = Rig::new(one_link_config(), TinyJoint::one_link());
     rig.now = u32::MAX - 100;
-    rig.enable(CommandMode::Torque, 0.5);
-    let out = rig.run(600, &mut |c| Some(command(c, CommandMode::Torque, true, 0.5)));
+    rig.enable(Mode::Torque, 0.5);
+    let out = rig.run(600, &mut |c| Some(command(c, Mode::Torque, true, 0.5)));
     assert_eq!(out.report.node_state, NodeState::Enabled);
     assert!(rig.now < 1000);
 }
@@ -548,12 +545,20 @@ fn garbage_inputs_never_panic_and_the_torque_stays_bounded() {
         };
         let command = (r & 0x800 != 0).then(|| JointCommand {
             cycle: (r >> 16) as u16,
-            mode: CommandMode::from_u8(((r >> 32) % 5) as u8).unwrap(),
-            control: firmware::joint::ControlWord {
-                enable: r & 0x1000 != 0,
-                clear_fault: r & 0x2000 != 0,
-                quick_stop: r & 0x4000 == 0x4000 && r & 0x8000 != 0,
-            },
+            mode: Mode::try_from(((r >> 32) % 5) as u8).unwrap(),
+            control: (if r & 0x1000 != 0 {
+                firmware::joint::ControlWord::ENABLE
+            } else {
+                firmware::joint::ControlWord::empty()
+            }) | (if r & 0x2000 != 0 {
+                firmware::joint::ControlWord::CLEAR_FAULT
+            } else {
+                firmware::joint::ControlWord::empty()
+            }) | (if r & 0x4000 == 0x4000 && r & 0x8000 != 0 {
+                firmware::joint::ControlWord::QUICK_STOP
+            } else {
+                firmware::joint::ControlWord::empty()
+            }),
             torque_nm: pick(r >> 20),
             theta_d_rad: pick(r >> 24),
             gravity_nm: pick(r >> 28),

@@ -13,7 +13,7 @@
 mod common;
 
 use common::{Rig, TinyJoint, command, one_link_config};
-use firmware::joint::{CommandMode, JointCommand, JointConfig, JointOutput, NodeState, SensorSample};
+use firmware::joint::{JointCommand, JointConfig, JointOutput, Mode, NodeState, SensorSample};
 
 /// The load on the link (N m): a "weight" the central tier calls gravity plus a push it balances
 /// with its task terms.
@@ -34,7 +34,7 @@ fn torque_cmd(c: u16, last: &JointOutput) -> JointCommand {
     let u = GRAVITY_NM - K_C * r.q_rad - 20.0 * r.theta_dot_rad_s;
     JointCommand {
         gravity_nm: GRAVITY_NM,
-        ..command(c, CommandMode::Torque, true, u)
+        ..command(c, Mode::Torque, true, u)
     }
 }
 
@@ -47,7 +47,7 @@ fn loaded_rig(cfg: JointConfig) -> Rig {
     plant.q = -f64::from(PUSH_NM / K_C);
     plant.theta = plant.q + load / plant.k;
     let mut rig = Rig::new(cfg, plant);
-    rig.enable(CommandMode::Torque, GRAVITY_NM);
+    rig.enable(Mode::Torque, GRAVITY_NM);
     for _ in 0..6000 {
         let last = rig.last;
         rig.tick(&mut |c| Some(torque_cmd(c, &last)));
@@ -219,7 +219,7 @@ fn leaving_a_commanded_hold_is_bumpless() {
                 Some(if k < 60 {
                     JointCommand {
                         gravity_nm: GRAVITY_NM,
-                        ..command(c, CommandMode::Hold, true, 0.0)
+                        ..command(c, Mode::Hold, true, 0.0)
                     }
                 } else {
                     torque_cmd(c, &last)
@@ -262,14 +262,14 @@ fn a_mode_change_is_bumpless() {
                 gravity_nm: GRAVITY_NM,
                 stiffness_nm_per_rad: 50.0,
                 damping_nms_per_rad: 5.0,
-                ..command(c, CommandMode::Impedance, true, 0.0)
+                ..command(c, Mode::Impedance, true, 0.0)
             })
         });
         step = step.max((out.tau_m_nm - prev).abs());
         prev = out.tau_m_nm;
     }
     println!("Torque → Impedance under the load: largest |Δτ_m| per tick {step:.4} N m");
-    assert_eq!(rig.last.report.mode, CommandMode::Impedance);
+    assert_eq!(rig.last.report.mode, Mode::Impedance);
     assert!(step <= STEP_BOUND_NM, "step {step} N m");
 }
 

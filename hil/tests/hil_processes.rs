@@ -90,7 +90,7 @@ fn killed_simulator_makes_every_joint_node_fault() {
         assert!(r.plant_lost_tick.is_some(), "{r:?}");
         for j in &r.joints {
             let (_, code) = j.fault.as_ref().unwrap();
-            assert!(code.contains("Invalid"), "joint {} latched {code}", j.joint + 1);
+            assert!(code.contains("INVALID"), "joint {} latched {code}", j.joint + 1);
         }
     }
     assert_clean(&s);

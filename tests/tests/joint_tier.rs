@@ -13,7 +13,7 @@
 
 mod joint_support;
 
-use firmware::joint::{CommandMode, JointCommand, JointConfig, JointOutput, NodeState};
+use firmware::joint::{JointCommand, JointConfig, JointOutput, Mode, NodeState};
 use host_sim::contacts::{EndStops, WrenchSchedule};
 use host_sim::plant::PlantConfig;
 use joint_support::{DT, Rig, cmd, configs, hold_at, lstsq, second_order_metrics, static_state, step_metrics};
@@ -42,7 +42,7 @@ fn locked_step<const N: usize>(
     joint: usize,
     q0: SVector<f64, N>,
     step_nm: f32,
-    mode: CommandMode,
+    mode: Mode,
     seconds: f64,
 ) -> StepResult {
     let (_, g0) = static_state(&model, &q0);
@@ -104,7 +104,7 @@ fn locked_step<const N: usize>(
     let tail = &tau[n - n / 10..];
     let final_error = (tail.iter().sum::<f64>() / tail.len() as f64 - target) / (target - tau0);
     let c = &cfgs[joint];
-    let gains = if mode == CommandMode::DesiredTorque {
+    let gains = if mode == Mode::DesiredTorque {
         c.desired_torque_gains
     } else {
         c.torque_gains
@@ -166,7 +166,7 @@ fn lwr_q0() -> SVector<f64, 7> {
 fn torque_step_with_the_link_locked_one_link_elastic() {
     let model = one_link();
     let tau_max = model.joints[0].limits.tau_max;
-    for mode in [CommandMode::Torque, CommandMode::DesiredTorque] {
+    for mode in [Mode::Torque, Mode::DesiredTorque] {
         let r = locked_step(
             model,
             configs(&model),
@@ -191,7 +191,7 @@ fn torque_step_with_the_link_locked_lwr2_joint_1() {
         0,
         lwr_q0(),
         20.0,
-        CommandMode::Torque,
+        Mode::Torque,
         0.3,
     );
     check_step("lwr2 joint 1", &r, model.joints[0].limits.tau_max);
@@ -220,7 +220,7 @@ fn apparent_inertia<const N: usize>(
     let mut central = |c: u16, _: &[JointOutput; N]| -> [Option<JointCommand>; N] {
         core::array::from_fn(|i| {
             Some(if i == joint {
-                cmd(c, CommandMode::Torque, 0.0)
+                cmd(c, Mode::Torque, 0.0)
             } else {
                 hold_at(c, &cfgs[i], q0[i], g0[i])
             })
@@ -334,7 +334,7 @@ fn sweep<const N: usize>(
             joint,
             q0,
             step_nm,
-            CommandMode::Torque,
+            Mode::Torque,
             seconds,
         );
         let c = &cfgs[joint];
@@ -406,7 +406,7 @@ fn torque_step_with_realistic_sensors_lwr2_joint_1() {
         0,
         lwr_q0(),
         20.0,
-        CommandMode::Torque,
+        Mode::Torque,
         0.3,
     );
     check_step("lwr2 joint 1 realistic", &r, model.joints[0].limits.tau_max);
@@ -430,7 +430,7 @@ fn free_link_push_settles_for_every_stiffness() {
             ..PlantConfig::default()
         };
         let mut rig = Rig::new(model, pc, SVector::zeros(), cfgs);
-        let mut central = |c: u16, _: &[JointOutput; 1]| [Some(cmd(c, CommandMode::Torque, 0.0))];
+        let mut central = |c: u16, _: &[JointOutput; 1]| [Some(cmd(c, Mode::Torque, 0.0))];
         rig.start(&mut central);
         rig.plant.set_external_wrench(WrenchSchedule::Push {
             peak: Vector3::new(0.0, 10.0, 0.0),

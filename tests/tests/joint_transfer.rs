@@ -18,7 +18,7 @@
 
 mod joint_support;
 
-use firmware::joint::{CommandMode, JointCommand, JointConfig, JointOutput, NodeState};
+use firmware::joint::{JointCommand, JointConfig, JointOutput, Mode, NodeState};
 use host_sim::contacts::WrenchSchedule;
 use host_sim::plant::PlantConfig;
 use joint_support::{Rig, cmd, configs, static_state};
@@ -61,7 +61,7 @@ impl Central {
             let u = self.g[i] - self.k[i] * (r.theta_rad - self.theta_d[i]) - self.d[i] * r.theta_dot_rad_s;
             Some(JointCommand {
                 gravity_nm: self.g[i],
-                ..cmd(cycle, CommandMode::Torque, u)
+                ..cmd(cycle, Mode::Torque, u)
             })
         })
     }

@@ -145,27 +145,13 @@ pub enum Command<const N: usize> {
     Hold,
 }
 
-/// The joint-tier mode of a set-point (mirrors `firmware::joint::CommandMode`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
-pub enum JointMode {
-    /// Motor off.
-    #[default]
-    Disabled,
-    /// `torque_nm` is u (passivity-based input, eq. 7.35).
-    Torque,
-    /// `torque_nm` is τ_d (eq. 5.31).
-    DesiredTorque,
-    /// Local motor PD towards `theta_d_rad` plus `gravity_nm` (Thm. 5.1).
-    Impedance,
-    /// Hold (damping plus `gravity_nm`).
-    Hold,
-}
+pub use shared_model::wire::{Mode, NodeState};
 
 /// One joint's set-point of one 1 kHz cycle.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct JointSetpoint {
     /// Mode.
-    pub mode: JointMode,
+    pub mode: Mode,
     /// u, τ_d or the impedance feed-forward (N m).
     pub torque_nm: f32,
     /// Gravity torque ḡ(θ), g(q) or g(q_d) (N m), sent in every mode.
@@ -178,27 +164,11 @@ pub struct JointSetpoint {
     pub damping_nms_per_rad: f32,
 }
 
-/// The state of one joint node as the Cartesian task needs it.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
-pub enum JointHealth {
-    /// Off or not yet valid.
-    #[default]
-    Off,
-    /// Sensors valid, ready to be enabled.
-    Ready,
-    /// Running the commanded mode.
-    Enabled,
-    /// In its hold or stop reaction.
-    Holding,
-    /// Latched fault.
-    Faulted,
-}
-
 /// One joint's report of one cycle (the decoded state report of the joint tier).
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct JointFeedback {
     /// Node state.
-    pub health: JointHealth,
+    pub health: NodeState,
     /// Motor position θ (rad, gear-reflected).
     pub theta_rad: f32,
     /// Filtered θ̇ (rad/s).

@@ -42,8 +42,8 @@ pub mod trajectory;
 pub mod validation;
 
 pub use command::{
-    CartesianCommand, CartesianTarget, Command, DampingSpec, JointFeedback, JointHealth, JointImpedanceCommand,
-    JointMode, JointSetpoint, NullspaceCommand, OuterLoop,
+    CartesianCommand, CartesianTarget, Command, DampingSpec, JointFeedback, JointImpedanceCommand, JointSetpoint, Mode,
+    NodeState, NullspaceCommand, OuterLoop,
 };
 pub use config::CartesianConfig;
 pub use nullspace::NullspaceLaw;

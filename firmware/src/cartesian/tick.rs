@@ -29,7 +29,7 @@ use shared_model::jacobian::jacobian_from_kinematics;
 use shared_model::kinematics::{forward_kinematics, link_inertias};
 use shared_model::{Pose, Workspace};
 
-use super::command::{Command, JointFeedback, JointHealth, JointMode, JointSetpoint, OuterLoop};
+use super::command::{Command, JointFeedback, JointSetpoint, Mode, NodeState, OuterLoop};
 use super::config::{CartesianConfig, ConfigError, ModelConstants};
 use super::damping::{DampingDesign, mobility};
 use super::gravity_comp::{link_estimate, motor_setpoint};
@@ -276,7 +276,7 @@ impl<const N: usize> CartesianTask<N> {
         }
     }
 
-    fn all_setpoints(mode: JointMode, torque: &SVector<f32, N>, gravity: &SVector<f32, N>) -> [JointSetpoint; N] {
+    fn all_setpoints(mode: Mode, torque: &SVector<f32, N>, gravity: &SVector<f32, N>) -> [JointSetpoint; N] {
         core::array::from_fn(|i| JointSetpoint {
             mode,
             torque_nm: torque[i],
@@ -289,7 +289,7 @@ impl<const N: usize> CartesianTask<N> {
         self.status.state = TaskState::Hold(reason);
         CartesianOutput {
             enable: self.running,
-            joints: Self::all_setpoints(JointMode::Hold, &SVector::zeros(), &self.last_gravity),
+            joints: Self::all_setpoints(Mode::Hold, &SVector::zeros(), &self.last_gravity),
         }
     }
 
@@ -314,10 +314,10 @@ impl<const N: usize> CartesianTask<N> {
             .chain(tau.iter())
             .chain(tau_dot.iter())
             .all(|x| x.is_finite());
-        let faulted = fb.iter().any(|f| f.health == JointHealth::Faulted);
+        let faulted = fb.iter().any(|f| f.health == NodeState::Fault);
         let ready = fb
             .iter()
-            .all(|f| matches!(f.health, JointHealth::Ready | JointHealth::Enabled));
+            .all(|f| matches!(f.health, NodeState::Ready | NodeState::Enabled));
         if !finite {
             self.stats.bad_feedback = self.stats.bad_feedback.wrapping_add(1);
             if self.running {
@@ -330,12 +330,9 @@ impl<const N: usize> CartesianTask<N> {
         let q = theta - tau.component_div(&k);
         let q_dot = theta_dot - tau_dot.component_div(&k);
         // Only a joint with valid, seeded sensors reports a meaningful θ and τ.
-        let sensed = fb.iter().all(|f| {
-            matches!(
-                f.health,
-                JointHealth::Ready | JointHealth::Enabled | JointHealth::Holding
-            )
-        });
+        let sensed = fb
+            .iter()
+            .all(|f| matches!(f.health, NodeState::Ready | NodeState::Enabled | NodeState::Hold));
         if sensed {
             self.last_q = Some(q);
         }
@@ -376,7 +373,7 @@ impl<const N: usize> CartesianTask<N> {
     fn disabled_output(&self) -> CartesianOutput<N> {
         CartesianOutput {
             enable: false,
-            joints: Self::all_setpoints(JointMode::Disabled, &SVector::zeros(), &self.last_gravity),
+            joints: Self::all_setpoints(Mode::Disabled, &SVector::zeros(), &self.last_gravity),
         }
     }
 
@@ -401,7 +398,7 @@ impl<const N: usize> CartesianTask<N> {
         CartesianOutput {
             enable: true,
             joints: core::array::from_fn(|i| JointSetpoint {
-                mode: JointMode::Impedance,
+                mode: Mode::Impedance,
                 torque_nm: 0.0,
                 gravity_nm: g_qd[i],
                 theta_d_rad: theta_d[i],
@@ -560,8 +557,8 @@ impl<const N: usize> CartesianTask<N> {
         st.damping_sweeps = self.design.sweeps;
         st.torque_use = use_max;
         let mode = match c.outer_loop {
-            OuterLoop::PassivityBased => JointMode::Torque,
-            OuterLoop::SingularPerturbation => JointMode::DesiredTorque,
+            OuterLoop::PassivityBased => Mode::Torque,
+            OuterLoop::SingularPerturbation => Mode::DesiredTorque,
         };
         CartesianOutput {
             enable: true,

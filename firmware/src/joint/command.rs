@@ -2,57 +2,7 @@
 //! fields, 1:1) and its validation, done once when the command arrives, so the rest of the tick
 //! only sees checked values (STYLE §9, moteus `PrepareCommand`).
 
-/// The control mode the central tier asks for.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-#[repr(u8)]
-pub enum CommandMode {
-    /// Motor off.
-    #[default]
-    Disabled = 0,
-    /// Torque control with motor-inertia shaping; `torque_nm` is the passivity-based input u of
-    /// seed 002 ch. 7 (eq. 7.35/7.36).
-    Torque = 1,
-    /// Torque control; `torque_nm` is the desired torque τ_d of the singular-perturbation
-    /// controller of seed 002 ch. 5 (eq. 5.31/5.32).
-    DesiredTorque = 2,
-    /// Joint impedance run locally: motor-position PD towards `theta_d_rad` with stiffness,
-    /// damping and the gravity torque from the command (seed 000 Thm. 5.1, seed 002 eq. 7.7);
-    /// `torque_nm` is added as a feed-forward.
-    Impedance = 3,
-    /// Hold: motor damping plus the commanded gravity torque.
-    Hold = 4,
-}
-
-impl CommandMode {
-    /// The mode with wire number `n`, if any.
-    pub fn from_u8(n: u8) -> Option<Self> {
-        match n {
-            0 => Some(Self::Disabled),
-            1 => Some(Self::Torque),
-            2 => Some(Self::DesiredTorque),
-            3 => Some(Self::Impedance),
-            4 => Some(Self::Hold),
-            _ => None,
-        }
-    }
-
-    /// True for the modes that run the torque loop on a commanded input (not Disabled, not Hold).
-    pub fn is_operating(self) -> bool {
-        matches!(self, Self::Torque | Self::DesiredTorque | Self::Impedance)
-    }
-}
-
-/// The control word (CiA 402 style; only the bits this node uses).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct ControlWord {
-    /// Operation enabled requested. Enabling needs a rising edge: a command with `enable = false`
-    /// must have been accepted in Disabled or Ready first.
-    pub enable: bool,
-    /// Fault reset, acted on at its rising edge.
-    pub clear_fault: bool,
-    /// Quick stop: controlled stop now, then stand still; re-enabling needs `enable = false` first.
-    pub quick_stop: bool,
-}
+pub use shared_model::wire::{ControlWord, Mode};
 
 /// One joint's command of one 1 kHz bus cycle.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -60,7 +10,7 @@ pub struct JointCommand {
     /// The SYNC cycle the command belongs to (wraps).
     pub cycle: u16,
     /// The requested mode.
-    pub mode: CommandMode,
+    pub mode: Mode,
     /// The control word.
     pub control: ControlWord,
     /// u (Torque), τ_d (DesiredTorque) or a feed-forward (Impedance), link side (N m).
@@ -147,7 +97,7 @@ pub(crate) fn validate(cmd: &JointCommand, lim: &CommandLimits, theta_rad: f32) 
     if cmd.gravity_nm.abs() > lim.torque_max_nm {
         return Err(RejectReason::GravityRange);
     }
-    if cmd.mode == CommandMode::Impedance {
+    if cmd.mode == Mode::Impedance {
         if cmd.theta_d_rad < lim.theta_min_rad || cmd.theta_d_rad > lim.theta_max_rad {
             return Err(RejectReason::PositionRange);
         }
@@ -237,7 +187,7 @@ mod tests {
     fn ranges_are_checked_for_the_fields_the_mode_uses() {
         let l = limits();
         let t = JointCommand {
-            mode: CommandMode::Torque,
+            mode: Mode::Torque,
             torque_nm: 10.5,
             ..Default::default()
         };
@@ -249,7 +199,7 @@ mod tests {
         assert_eq!(validate(&g, &l, 0.0), Err(RejectReason::GravityRange));
         // theta_d is ignored outside Impedance...
         let t = JointCommand {
-            mode: CommandMode::Torque,
+            mode: Mode::Torque,
             theta_d_rad: 5.0,
             stiffness_nm_per_rad: 1e6,
             ..Default::default()
@@ -257,7 +207,7 @@ mod tests {
         assert_eq!(validate(&t, &l, 0.0), Ok(()));
         // ...and checked in it.
         let imp = JointCommand {
-            mode: CommandMode::Impedance,
+            mode: Mode::Impedance,
             theta_d_rad: 0.1,
             stiffness_nm_per_rad: 50.0,
             damping_nms_per_rad: 1.0,
@@ -311,12 +261,7 @@ mod tests {
     }
 
     #[test]
-    fn mode_numbers_round_trip() {
-        for n in 0..=4u8 {
-            let m = CommandMode::from_u8(n);
-            assert_eq!(m.map(|m| m as u8), Some(n));
-        }
-        assert_eq!(CommandMode::from_u8(5), None);
+    fn reject_numbers_round_trip() {
         for n in 0..=8u8 {
             assert_eq!(RejectReason::from_u8(n).map(|r| r as u8), Some(n));
         }

@@ -12,7 +12,7 @@
 //! at the switch and ramps to zero over the transfer time ([`crate::blocks::transfer`]); faults and
 //! disabling switch at once. The derivation is in `docs/control-joint.md`.
 
-use super::command::{CommandMode, CycleOrder, JointCommand, RejectReason, cycle_order, validate};
+use super::command::{CycleOrder, JointCommand, Mode, RejectReason, cycle_order, validate};
 use super::config::{Coeffs, ConfigError, JointConfig};
 use super::fault::{FaultCode, LimitFlags};
 use super::io::{JointInput, JointOutput};
@@ -151,9 +151,9 @@ impl JointController {
         let state = self.sm.state;
         let driving = matches!(state, NodeState::Enabled | NodeState::Hold);
         let seeded = self.seed_count >= c.seed_ticks;
-        let mut fault = FaultCode::None;
+        let mut fault = FaultCode::NONE;
         let mut set = |code: FaultCode| {
-            if fault == FaultCode::None {
+            if fault == FaultCode::NONE {
                 fault = code;
             }
         };
@@ -162,13 +162,13 @@ impl JointController {
         let theta_ok = s.theta_valid && s.theta_rad.is_finite();
         if theta_ok {
             if seeded && (s.theta_rad - self.theta).abs() > c.theta_jump {
-                set(FaultCode::EncoderJump);
+                set(FaultCode::ENCODER_JUMP);
                 self.theta_diff.reset();
             }
             self.theta = s.theta_rad;
             self.theta_dot = self.theta_diff.step(&c.theta_dot, s.theta_rad);
         } else {
-            set(FaultCode::EncoderInvalid);
+            set(FaultCode::ENCODER_INVALID);
             self.theta_diff.reset();
             self.theta_dot = 0.0;
         }
@@ -176,15 +176,15 @@ impl JointController {
         if tau_ok {
             let raw = s.tau_nm;
             if raw.abs() >= c.tau_full_scale {
-                set(FaultCode::TorqueSensorSaturated);
+                set(FaultCode::TORQUE_SENSOR_SATURATED);
             } else if seeded && (raw - self.tau_raw_prev).abs() > c.tau_jump {
-                set(FaultCode::TorqueSensorJump);
+                set(FaultCode::TORQUE_SENSOR_JUMP);
             }
             let bits = raw.to_bits();
             if driving && bits == self.tau_bits && (self.tau_m_prev - raw).abs() > c.stuck_min {
                 self.stuck_count = self.stuck_count.saturating_add(1);
                 if self.stuck_count >= c.stuck_ticks {
-                    set(FaultCode::TorqueSensorStuck);
+                    set(FaultCode::TORQUE_SENSOR_STUCK);
                 }
             } else {
                 self.stuck_count = 0;
@@ -194,7 +194,7 @@ impl JointController {
             self.tau = self.tau_lp.step(&c.tau_lp, raw);
             self.tau_dot = self.tau_diff.step(&c.tau_dot, raw);
         } else {
-            set(FaultCode::TorqueSensorInvalid);
+            set(FaultCode::TORQUE_SENSOR_INVALID);
             self.tau_diff.reset();
             self.tau_lp.reset();
             self.tau_dot = 0.0;
@@ -207,7 +207,7 @@ impl JointController {
             && let Some(q_link) = s.q_link_rad
             && (!q_link.is_finite() || (q_link - q_hat).abs() > c.link_mismatch)
         {
-            set(FaultCode::LinkEncoderMismatch);
+            set(FaultCode::LINK_ENCODER_MISMATCH);
         }
         if driving && theta_ok && tau_ok {
             let r = self
@@ -216,22 +216,22 @@ impl JointController {
             if r.abs() > c.residual_limit {
                 self.residual_count = self.residual_count.saturating_add(1);
                 if self.residual_count >= c.residual_ticks {
-                    set(FaultCode::TorqueSensorImplausible);
+                    set(FaultCode::TORQUE_SENSOR_IMPLAUSIBLE);
                 }
             } else {
                 self.residual_count = 0;
             }
             if self.theta_dot.abs() > c.qd_fault {
-                set(FaultCode::OverSpeed);
+                set(FaultCode::OVER_VELOCITY);
             }
             if q_hat < c.q_fault_lo || q_hat > c.q_fault_hi {
-                set(FaultCode::PositionLimit);
+                set(FaultCode::POSITION_LIMIT);
             }
         } else {
             self.observer.reset();
             self.residual_count = 0;
         }
-        let sensors_ok = theta_ok && tau_ok && fault == FaultCode::None;
+        let sensors_ok = theta_ok && tau_ok && fault == FaultCode::NONE;
         self.seed_count = if sensors_ok {
             self.seed_count.saturating_add(1)
         } else {
@@ -273,7 +273,7 @@ impl JointController {
             sensors_ok,
             seeded: self.seed_count >= c.seed_ticks,
             fault: if state == NodeState::Disabled {
-                FaultCode::None
+                FaultCode::NONE
             } else {
                 fault
             },
@@ -335,7 +335,7 @@ impl JointController {
         let gravity = self.gravity_ramp.step();
 
         // --- 4. Control.
-        let mut limits = 0u8;
+        let mut limits = LimitFlags::empty();
         let theta = self.theta;
         let theta_dot = self.theta_dot;
         let (u, tau_m) = match state {
@@ -354,8 +354,8 @@ impl JointController {
             NodeState::Enabled | NodeState::Hold => {
                 let (u0, g) = if state == NodeState::Enabled {
                     match self.sm.mode {
-                        CommandMode::DesiredTorque => (torque_cmd, &c.sp),
-                        CommandMode::Impedance => (
+                        Mode::DesiredTorque => (torque_cmd, &c.sp),
+                        Mode::Impedance => (
                             // Seed 002 eq. 7.7 + u_g (seed 000 Thm. 5.1: θ_d = q_d + K⁻¹ g(q_d)).
                             torque_cmd + gravity
                                 - self.cmd.stiffness_nm_per_rad * (theta - theta_d)
@@ -426,7 +426,7 @@ impl JointController {
         };
         let (tau_m, clamped) = clamp_symmetric(tau_m, c.tau_m_max);
         if clamped && tau_m != 0.0 {
-            limits |= LimitFlags::TORQUE;
+            limits |= LimitFlags::MOTOR_TORQUE;
         }
         self.tau_m_prev = tau_m;
 
@@ -435,8 +435,8 @@ impl JointController {
             node_state: state,
             mode: match state {
                 NodeState::Enabled => self.sm.mode,
-                NodeState::Hold => CommandMode::Hold,
-                _ => CommandMode::Disabled,
+                NodeState::Hold => Mode::Hold,
+                _ => Mode::Disabled,
             },
             fault: self.sm.fault,
             stopping: self.sm.stopping,
@@ -452,7 +452,7 @@ impl JointController {
             last_reject: self.last_reject,
             fault_count: self.faults,
             watchdog_trips: self.watchdog_trips,
-            limits: LimitFlags(limits),
+            limits,
         };
         JointOutput {
             tau_m_nm: tau_m,

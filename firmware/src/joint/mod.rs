@@ -23,7 +23,7 @@ pub mod io;
 pub mod report;
 pub mod state_machine;
 
-pub use command::{CommandMode, ControlWord, JointCommand, RejectReason};
+pub use command::{ControlWord, JointCommand, Mode, RejectReason};
 pub use config::{ConfigError, JointConfig, TorqueLoopGains};
 pub use controller::{JointController, ReconfigureError};
 pub use fault::{FaultCode, LimitFlags};

@@ -1,38 +1,10 @@
-//! The joint's state report (firmware side; the wire codec encodes it) and the node state.
+//! The joint's state report (firmware side; the wire codec encodes it). The node state is the
+//! wire's [`NodeState`].
 
-use super::command::{CommandMode, RejectReason};
+use super::command::{Mode, RejectReason};
 use super::fault::{FaultCode, LimitFlags};
 
-/// The node state (CiA 402 style; the transitions are in [`super::state_machine`]).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-#[repr(u8)]
-pub enum NodeState {
-    /// Motor off; sensors not (yet) valid or filters not seeded.
-    #[default]
-    Disabled = 0,
-    /// Motor off; sensors valid, ready to be enabled.
-    Ready = 1,
-    /// Operation enabled: the commanded mode runs.
-    Enabled = 2,
-    /// Damping plus the last gravity torque; after the stop delay, a controlled stop to standstill.
-    Hold = 3,
-    /// A latched fault; the fault reaction runs until a fault reset.
-    Fault = 4,
-}
-
-impl NodeState {
-    /// The state with wire number `n`, if any.
-    pub fn from_u8(n: u8) -> Option<Self> {
-        match n {
-            0 => Some(Self::Disabled),
-            1 => Some(Self::Ready),
-            2 => Some(Self::Enabled),
-            3 => Some(Self::Hold),
-            4 => Some(Self::Fault),
-            _ => None,
-        }
-    }
-}
+pub use shared_model::wire::NodeState;
 
 /// What the joint reports every tick.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -42,7 +14,7 @@ pub struct JointStateReport {
     /// The node state.
     pub node_state: NodeState,
     /// The mode being executed (Disabled when the motor is off, Hold in Hold).
-    pub mode: CommandMode,
+    pub mode: Mode,
     /// The latched fault (None unless in Fault).
     pub fault: FaultCode,
     /// True once a Hold has entered its controlled stop (ramp to standstill, then stand still).
@@ -73,17 +45,4 @@ pub struct JointStateReport {
     pub watchdog_trips: u32,
     /// Limits active this tick.
     pub limits: LimitFlags,
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn node_states_round_trip() {
-        for n in 0..=4u8 {
-            assert_eq!(NodeState::from_u8(n).map(|s| s as u8), Some(n));
-        }
-        assert_eq!(NodeState::from_u8(5), None);
-    }
 }

@@ -21,7 +21,7 @@
 //! since the node got there (the CiA 402 shutdown → switch on → enable operation sequence, folded
 //! into one bit).
 
-use super::command::{CommandMode, JointCommand};
+use super::command::{JointCommand, Mode};
 use super::fault::FaultCode;
 use super::report::NodeState;
 
@@ -88,7 +88,7 @@ pub struct Machine {
     /// The node state.
     pub state: NodeState,
     /// The running mode in Enabled.
-    pub mode: CommandMode,
+    pub mode: Mode,
     /// Why in Hold.
     pub hold_cause: HoldCause,
     /// The controlled stop runs (Hold only).
@@ -109,8 +109,8 @@ impl Machine {
         let cmd = ev.command;
         let clear_edge = match cmd {
             Some(c) => {
-                let edge = c.control.clear_fault && !self.clear_prev;
-                self.clear_prev = c.control.clear_fault;
+                let edge = c.control.clear_fault() && !self.clear_prev;
+                self.clear_prev = c.control.clear_fault();
                 edge
             }
             None => false,
@@ -118,7 +118,7 @@ impl Machine {
         match self.state {
             NodeState::Disabled => {
                 if let Some(c) = cmd
-                    && !c.control.enable
+                    && !c.control.enable()
                 {
                     self.enable_armed = true;
                 }
@@ -129,17 +129,17 @@ impl Machine {
                 Transition::None
             }
             NodeState::Ready => {
-                if ev.fault != FaultCode::None {
+                if ev.fault != FaultCode::NONE {
                     return self.enter_fault(ev.fault, false);
                 }
                 let Some(c) = cmd else {
                     return Transition::None;
                 };
-                if !c.control.enable {
+                if !c.control.enable() {
                     self.enable_armed = true;
                     return Transition::None;
                 }
-                if !self.enable_armed || c.control.quick_stop {
+                if !self.enable_armed || c.control.quick_stop() {
                     return Transition::None;
                 }
                 if c.mode.is_operating() {
@@ -148,24 +148,24 @@ impl Machine {
                     self.mode = c.mode;
                     return Transition::Enabled;
                 }
-                if c.mode == CommandMode::Hold {
+                if c.mode == Mode::Hold {
                     self.enable_armed = false;
                     return self.enter_hold(HoldCause::Commanded, false);
                 }
                 Transition::None
             }
             NodeState::Enabled => {
-                if ev.fault != FaultCode::None {
+                if ev.fault != FaultCode::NONE {
                     return self.enter_fault(ev.fault, true);
                 }
                 if let Some(c) = cmd {
-                    if !c.control.enable || c.mode == CommandMode::Disabled {
+                    if !c.control.enable() || c.mode == Mode::Disabled {
                         return self.enter_ready(c);
                     }
-                    if c.control.quick_stop {
+                    if c.control.quick_stop() {
                         return self.enter_hold(HoldCause::QuickStop, true);
                     }
-                    if c.mode == CommandMode::Hold {
+                    if c.mode == Mode::Hold {
                         return self.enter_hold(HoldCause::Commanded, false);
                     }
                     if c.mode != self.mode {
@@ -180,14 +180,14 @@ impl Machine {
                 Transition::None
             }
             NodeState::Hold => {
-                if ev.fault != FaultCode::None {
+                if ev.fault != FaultCode::NONE {
                     return self.enter_fault(ev.fault, true);
                 }
                 if let Some(c) = cmd {
-                    if !c.control.enable || c.mode == CommandMode::Disabled {
+                    if !c.control.enable() || c.mode == Mode::Disabled {
                         return self.enter_ready(c);
                     }
-                    if c.control.quick_stop {
+                    if c.control.quick_stop() {
                         self.hold_cause = HoldCause::QuickStop;
                         if !self.stopping {
                             self.stopping = true;
@@ -201,7 +201,7 @@ impl Machine {
                         self.mode = c.mode;
                         return Transition::Enabled;
                     }
-                    if resumable && c.mode == CommandMode::Hold {
+                    if resumable && c.mode == Mode::Hold {
                         self.hold_cause = HoldCause::Commanded;
                     }
                 }
@@ -214,7 +214,7 @@ impl Machine {
             NodeState::Fault => {
                 if clear_edge && ev.sensors_ok {
                     self.state = NodeState::Disabled;
-                    self.fault = FaultCode::None;
+                    self.fault = FaultCode::NONE;
                     self.enable_armed = false;
                     self.stopping = false;
                     return Transition::FaultCleared;
@@ -242,7 +242,7 @@ impl Machine {
     fn enter_ready(&mut self, c: &JointCommand) -> Transition {
         self.state = NodeState::Ready;
         self.stopping = false;
-        self.enable_armed = !c.control.enable;
+        self.enable_armed = !c.control.enable();
         Transition::Disabled
     }
 }
@@ -252,13 +252,10 @@ mod tests {
     use super::*;
     use crate::joint::command::ControlWord;
 
-    fn cmd(mode: CommandMode, enable: bool) -> JointCommand {
+    fn cmd(mode: Mode, enable: bool) -> JointCommand {
         JointCommand {
             mode,
-            control: ControlWord {
-                enable,
-                ..Default::default()
-            },
+            control: ControlWord::empty().with_enable(enable),
             ..Default::default()
         }
     }
@@ -267,7 +264,7 @@ mod tests {
         Events {
             sensors_ok: true,
             seeded: true,
-            fault: FaultCode::None,
+            fault: FaultCode::NONE,
             command,
             watchdog_expired: false,
             stop_due: false,
@@ -291,7 +288,7 @@ mod tests {
         // A sensor fault in Disabled does not latch.
         let e = Events {
             sensors_ok: false,
-            fault: FaultCode::EncoderInvalid,
+            fault: FaultCode::ENCODER_INVALID,
             ..ev(None)
         };
         assert_eq!(m.step(&e), Transition::None);
@@ -302,8 +299,8 @@ mod tests {
     #[test]
     fn enable_needs_a_rising_edge() {
         let mut m = ready();
-        let on = cmd(CommandMode::Torque, true);
-        let off = cmd(CommandMode::Torque, false);
+        let on = cmd(Mode::Torque, true);
+        let off = cmd(Mode::Torque, false);
         assert_eq!(
             m.step(&ev(Some(&on))),
             Transition::None,
@@ -311,10 +308,10 @@ mod tests {
         );
         assert_eq!(m.step(&ev(Some(&off))), Transition::None);
         assert_eq!(m.step(&ev(Some(&on))), Transition::Enabled);
-        assert_eq!((m.state, m.mode), (NodeState::Enabled, CommandMode::Torque));
+        assert_eq!((m.state, m.mode), (NodeState::Enabled, Mode::Torque));
     }
 
-    fn enabled(mode: CommandMode) -> Machine {
+    fn enabled(mode: Mode) -> Machine {
         let mut m = ready();
         m.step(&ev(Some(&cmd(mode, false))));
         assert_eq!(m.step(&ev(Some(&cmd(mode, true)))), Transition::Enabled);
@@ -323,33 +320,21 @@ mod tests {
 
     #[test]
     fn mode_changes_inside_enabled_and_disable_returns_to_ready() {
-        let mut m = enabled(CommandMode::Torque);
-        assert_eq!(
-            m.step(&ev(Some(&cmd(CommandMode::Impedance, true)))),
-            Transition::ModeChange
-        );
-        assert_eq!(m.mode, CommandMode::Impedance);
-        assert_eq!(
-            m.step(&ev(Some(&cmd(CommandMode::Impedance, false)))),
-            Transition::Disabled
-        );
+        let mut m = enabled(Mode::Torque);
+        assert_eq!(m.step(&ev(Some(&cmd(Mode::Impedance, true)))), Transition::ModeChange);
+        assert_eq!(m.mode, Mode::Impedance);
+        assert_eq!(m.step(&ev(Some(&cmd(Mode::Impedance, false)))), Transition::Disabled);
         assert_eq!(m.state, NodeState::Ready);
         // enable = 0 armed the next enable.
-        assert_eq!(
-            m.step(&ev(Some(&cmd(CommandMode::DesiredTorque, true)))),
-            Transition::Enabled
-        );
+        assert_eq!(m.step(&ev(Some(&cmd(Mode::DesiredTorque, true)))), Transition::Enabled);
         // Mode Disabled with enable = 1 goes to Ready but does not arm.
-        assert_eq!(
-            m.step(&ev(Some(&cmd(CommandMode::Disabled, true)))),
-            Transition::Disabled
-        );
-        assert_eq!(m.step(&ev(Some(&cmd(CommandMode::Torque, true)))), Transition::None);
+        assert_eq!(m.step(&ev(Some(&cmd(Mode::Disabled, true)))), Transition::Disabled);
+        assert_eq!(m.step(&ev(Some(&cmd(Mode::Torque, true)))), Transition::None);
     }
 
     #[test]
     fn watchdog_holds_and_a_fresh_command_resumes_before_the_stop() {
-        let mut m = enabled(CommandMode::Torque);
+        let mut m = enabled(Mode::Torque);
         let e = Events {
             watchdog_expired: true,
             ..ev(None)
@@ -361,12 +346,12 @@ mod tests {
                 stopping: false
             }
         );
-        assert_eq!(m.step(&ev(Some(&cmd(CommandMode::Torque, true)))), Transition::Enabled);
+        assert_eq!(m.step(&ev(Some(&cmd(Mode::Torque, true)))), Transition::Enabled);
     }
 
     #[test]
     fn after_the_stop_began_resuming_needs_enable_low_then_high() {
-        let mut m = enabled(CommandMode::Torque);
+        let mut m = enabled(Mode::Torque);
         m.step(&Events {
             watchdog_expired: true,
             ..ev(None)
@@ -378,20 +363,17 @@ mod tests {
         };
         assert_eq!(m.step(&e), Transition::StartStop);
         assert!(m.stopping);
-        assert_eq!(m.step(&ev(Some(&cmd(CommandMode::Torque, true)))), Transition::None);
+        assert_eq!(m.step(&ev(Some(&cmd(Mode::Torque, true)))), Transition::None);
         assert_eq!(m.state, NodeState::Hold);
-        assert_eq!(
-            m.step(&ev(Some(&cmd(CommandMode::Torque, false)))),
-            Transition::Disabled
-        );
-        assert_eq!(m.step(&ev(Some(&cmd(CommandMode::Torque, true)))), Transition::Enabled);
+        assert_eq!(m.step(&ev(Some(&cmd(Mode::Torque, false)))), Transition::Disabled);
+        assert_eq!(m.step(&ev(Some(&cmd(Mode::Torque, true)))), Transition::Enabled);
     }
 
     #[test]
     fn quick_stop_stops_at_once_and_cannot_be_resumed_directly() {
-        let mut m = enabled(CommandMode::Impedance);
-        let mut qs = cmd(CommandMode::Impedance, true);
-        qs.control.quick_stop = true;
+        let mut m = enabled(Mode::Impedance);
+        let mut qs = cmd(Mode::Impedance, true);
+        qs.control |= ControlWord::QUICK_STOP;
         assert_eq!(
             m.step(&ev(Some(&qs))),
             Transition::Hold {
@@ -399,63 +381,60 @@ mod tests {
                 stopping: true
             }
         );
-        assert_eq!(m.step(&ev(Some(&cmd(CommandMode::Impedance, true)))), Transition::None);
+        assert_eq!(m.step(&ev(Some(&cmd(Mode::Impedance, true)))), Transition::None);
         assert_eq!(m.state, NodeState::Hold);
     }
 
     #[test]
     fn commanded_hold_switches_back_to_a_mode() {
-        let mut m = enabled(CommandMode::Torque);
+        let mut m = enabled(Mode::Torque);
         assert_eq!(
-            m.step(&ev(Some(&cmd(CommandMode::Hold, true)))),
+            m.step(&ev(Some(&cmd(Mode::Hold, true)))),
             Transition::Hold {
                 cause: HoldCause::Commanded,
                 stopping: false
             }
         );
-        assert_eq!(m.step(&ev(Some(&cmd(CommandMode::Hold, true)))), Transition::None);
-        assert_eq!(
-            m.step(&ev(Some(&cmd(CommandMode::DesiredTorque, true)))),
-            Transition::Enabled
-        );
-        assert_eq!(m.mode, CommandMode::DesiredTorque);
+        assert_eq!(m.step(&ev(Some(&cmd(Mode::Hold, true)))), Transition::None);
+        assert_eq!(m.step(&ev(Some(&cmd(Mode::DesiredTorque, true)))), Transition::Enabled);
+        assert_eq!(m.mode, Mode::DesiredTorque);
     }
 
     #[test]
     fn faults_latch_until_a_clear_edge_with_valid_sensors() {
-        let mut m = enabled(CommandMode::Torque);
+        let mut m = enabled(Mode::Torque);
         let f = Events {
             sensors_ok: false,
-            fault: FaultCode::TorqueSensorJump,
+            fault: FaultCode::TORQUE_SENSOR_JUMP,
             ..ev(None)
         };
-        assert_eq!(m.step(&f), Transition::Fault(FaultCode::TorqueSensorJump));
+        assert_eq!(m.step(&f), Transition::Fault(FaultCode::TORQUE_SENSOR_JUMP));
         assert!(m.motor_on_at_fault);
         // Commands do nothing; a later, different fault does not overwrite the first.
-        assert_eq!(m.step(&ev(Some(&cmd(CommandMode::Torque, true)))), Transition::None);
+        assert_eq!(m.step(&ev(Some(&cmd(Mode::Torque, true)))), Transition::None);
         let f2 = Events {
             sensors_ok: false,
-            fault: FaultCode::EncoderJump,
+            fault: FaultCode::ENCODER_JUMP,
             ..ev(None)
         };
         m.step(&f2);
-        assert_eq!(m.fault, FaultCode::TorqueSensorJump);
-        let mut clr = cmd(CommandMode::Disabled, false);
-        clr.control.clear_fault = true;
+        assert_eq!(m.fault, FaultCode::TORQUE_SENSOR_JUMP);
+        let mut clr = cmd(Mode::Disabled, false);
+        clr.control |= ControlWord::CLEAR_FAULT;
         // Clear while the sensors are still bad: stays.
         let bad = Events {
             sensors_ok: false,
-            fault: FaultCode::TorqueSensorInvalid,
+            fault: FaultCode::TORQUE_SENSOR_INVALID,
             command: Some(&clr),
             ..ev(None)
         };
         assert_eq!(m.step(&bad), Transition::None);
         // Level held high is not an edge.
         assert_eq!(m.step(&ev(Some(&clr))), Transition::None);
-        let low = cmd(CommandMode::Disabled, false);
+        let low = cmd(Mode::Disabled, false);
         m.step(&ev(Some(&low)));
         assert_eq!(m.step(&ev(Some(&clr))), Transition::FaultCleared);
-        assert_eq!((m.state, m.fault), (NodeState::Disabled, FaultCode::None));
+        assert_eq!((m.state, m.fault), (NodeState::Disabled, FaultCode::NONE));
     }
 
     #[test]
@@ -463,10 +442,10 @@ mod tests {
         let mut m = ready();
         let f = Events {
             sensors_ok: false,
-            fault: FaultCode::TorqueSensorSaturated,
+            fault: FaultCode::TORQUE_SENSOR_SATURATED,
             ..ev(None)
         };
-        assert_eq!(m.step(&f), Transition::Fault(FaultCode::TorqueSensorSaturated));
+        assert_eq!(m.step(&f), Transition::Fault(FaultCode::TORQUE_SENSOR_SATURATED));
         assert!(!m.motor_on_at_fault);
     }
 }

@@ -3,8 +3,7 @@
 
 use shared_model::wire::{self, Emergency, FaultCode, Frame, Heartbeat, Message, SyncStatus};
 
-use super::codes::{control_from_wire, fault_to_wire, limits_to_wire, mode_from_wire, mode_to_wire, state_to_wire};
-use crate::joint::{CommandMode, JointCommand, JointStateReport, NodeState};
+use crate::joint::{JointCommand, JointStateReport, Mode, NodeState};
 
 /// The joint tier's command of a wire command.
 ///
@@ -14,12 +13,12 @@ use crate::joint::{CommandMode, JointCommand, JointStateReport, NodeState};
 /// they pass as received, so a NaN the master sent is refused by the tier; the torque (no
 /// feed-forward on the wire in Impedance) is 0.
 pub fn command_from_wire(c: &wire::JointCommand) -> JointCommand {
-    let mode = mode_from_wire(c.mode);
-    let imp = |x: f32| if mode == CommandMode::Impedance { x } else { 0.0 };
+    let mode = c.mode;
+    let imp = |x: f32| if mode == Mode::Impedance { x } else { 0.0 };
     JointCommand {
         cycle: c.cycle,
         mode,
-        control: control_from_wire(c.control),
+        control: c.control,
         torque_nm: c.torque_nm,
         theta_d_rad: imp(c.theta_d_rad),
         gravity_nm: c.gravity_nm,
@@ -34,10 +33,10 @@ pub fn command_from_wire(c: &wire::JointCommand) -> JointCommand {
 pub fn state_of(r: &JointStateReport, cycle: u16) -> wire::JointState {
     wire::JointState {
         cycle,
-        node_state: state_to_wire(r.node_state),
-        mode: mode_to_wire(r.mode),
-        fault: fault_to_wire(r.fault),
-        limits: limits_to_wire(r.limits),
+        node_state: r.node_state,
+        mode: r.mode,
+        fault: r.fault,
+        limits: r.limits,
         rejected: (r.rejected_commands & 0x0f) as u8,
         faults: (r.fault_count & 0x0f) as u8,
         theta_rad: r.theta_rad,
@@ -81,7 +80,7 @@ pub fn sync_lost_frame(node: u8, r: &JointStateReport, cycle: u16, missing_cycle
         node,
         emcy: Emergency {
             code: FaultCode::SYNC_LOST,
-            state: state_to_wire(r.node_state),
+            state: r.node_state,
             cycle,
             value: f32::from(missing_cycles),
         },
@@ -94,7 +93,7 @@ pub fn heartbeat_frame(node: u8, r: &JointStateReport, sync: SyncStatus, uptime_
     Message::Heartbeat {
         node,
         hb: Heartbeat {
-            state: state_to_wire(r.node_state),
+            state: r.node_state,
             sync,
             uptime_ms,
         },
@@ -108,8 +107,8 @@ pub fn emergency_frame(node: u8, r: &JointStateReport, cycle: u16) -> Frame {
     Message::Emergency {
         node,
         emcy: Emergency {
-            code: fault_to_wire(r.fault),
-            state: state_to_wire(r.node_state),
+            code: r.fault,
+            state: r.node_state,
             cycle,
             value: f32::NAN,
         },
@@ -151,14 +150,8 @@ mod tests {
         ] {
             let c = command_from_wire(&wire_cmd(mode));
             assert_eq!(c.cycle, 7);
-            assert_eq!(c.mode, mode_from_wire(mode));
-            assert_eq!(
-                c.control,
-                ControlWord {
-                    enable: true,
-                    ..ControlWord::default()
-                }
-            );
+            assert_eq!(c.mode, mode);
+            assert_eq!(c.control, ControlWord::ENABLE);
             assert_eq!((c.torque_nm, c.gravity_nm), (1.5, -2.0));
             assert_eq!(
                 (c.theta_d_rad, c.stiffness_nm_per_rad, c.damping_nms_per_rad),
@@ -186,8 +179,8 @@ mod tests {
         let r = JointStateReport {
             cycle: 100,
             node_state: NodeState::Fault,
-            mode: CommandMode::Hold,
-            fault: FaultCode::TorqueSensorJump,
+            mode: Mode::Hold,
+            fault: FaultCode::TORQUE_SENSOR_JUMP,
             theta_rad: 0.123456,
             tau_nm: -12.34,
             theta_dot_rad_s: 0.5,
@@ -195,7 +188,7 @@ mod tests {
             tau_m_nm: 3.21,
             rejected_commands: 300,
             fault_count: 257,
-            limits: LimitFlags(LimitFlags::VELOCITY),
+            limits: LimitFlags::VELOCITY,
             ..JointStateReport::default()
         };
         let f = state_frame(4, &r, 321);
@@ -233,7 +226,7 @@ mod tests {
         );
         let faulted = JointStateReport {
             node_state: NodeState::Fault,
-            fault: FaultCode::EncoderJump,
+            fault: FaultCode::ENCODER_JUMP,
             ..JointStateReport::default()
         };
         assert_eq!(
@@ -263,7 +256,7 @@ mod tests {
     fn emergency_carries_the_wire_fault() {
         let r = JointStateReport {
             node_state: NodeState::Fault,
-            fault: FaultCode::EncoderInvalid,
+            fault: FaultCode::ENCODER_INVALID,
             ..JointStateReport::default()
         };
         assert!(fault_latched(NodeState::Enabled, &r));
@@ -273,7 +266,8 @@ mod tests {
         };
         assert_eq!(
             (node, emcy.code, emcy.state, emcy.cycle),
-            (2, wire::FaultCode::INTERNAL, wire::NodeState::Fault, 9)
+            (2, wire::FaultCode::ENCODER_INVALID, wire::NodeState::Fault, 9),
+            "the joint's own code travels, not INTERNAL"
         );
     }
 }

@@ -70,22 +70,14 @@ pub fn through_wire_reports<const N: usize>(reports: &[JointStateReport; N], cyc
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::cartesian::JointHealth;
-    use crate::joint::{CommandMode, ControlWord, NodeState};
+    use crate::joint::{ControlWord, Mode, NodeState};
 
     #[test]
     fn commands_arrive_quantised_and_complete() {
         let cmds: [JointCommand; 7] = core::array::from_fn(|i| JointCommand {
             cycle: 3,
-            mode: if i == 6 {
-                CommandMode::Impedance
-            } else {
-                CommandMode::Torque
-            },
-            control: ControlWord {
-                enable: true,
-                ..ControlWord::default()
-            },
+            mode: if i == 6 { Mode::Impedance } else { Mode::Torque },
+            control: ControlWord::ENABLE,
             torque_nm: 1.234_567 * i as f32,
             gravity_nm: -0.5,
             theta_d_rad: 0.1,
@@ -99,7 +91,7 @@ mod tests {
         for (i, (g, c)) in got.iter().zip(&cmds).enumerate() {
             let Some(g) = g else { panic!("joint {i} got nothing") };
             assert_eq!((g.cycle, g.mode, g.control), (4, c.mode, c.control));
-            if c.mode == CommandMode::Impedance {
+            if c.mode == Mode::Impedance {
                 assert!((g.theta_d_rad - 0.1).abs() < 1e-6);
                 assert!((g.stiffness_nm_per_rad - 300.0).abs() < 0.5);
                 assert_eq!(g.torque_nm, 0.0, "no feed-forward on the wire");
@@ -126,9 +118,9 @@ mod tests {
             },
         ];
         let fb = through_wire_reports(&reports, 11);
-        assert_eq!(fb[0].health, JointHealth::Enabled);
+        assert_eq!(fb[0].health, NodeState::Enabled);
         assert!((fb[0].theta_rad - 0.5).abs() < 1e-6);
         assert!((fb[0].tau_nm - 10.0).abs() < 1e-4);
-        assert_eq!(fb[1].health, JointHealth::Faulted);
+        assert_eq!(fb[1].health, NodeState::Fault);
     }
 }

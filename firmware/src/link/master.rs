@@ -4,8 +4,7 @@
 
 use shared_model::wire::{self, JointState};
 
-use super::codes::{control_to_wire, health_of, mode_of_setpoint, mode_to_wire};
-use crate::cartesian::{CartesianOutput, JointFeedback, JointHealth, JointSetpoint};
+use crate::cartesian::{CartesianOutput, JointFeedback, JointSetpoint, NodeState};
 use crate::joint::{ControlWord, JointCommand};
 
 /// The joint tier's command for one set-point of the task's output in `cycle`: the control word
@@ -13,12 +12,8 @@ use crate::joint::{ControlWord, JointCommand};
 pub fn command_of_setpoint(sp: &JointSetpoint, cycle: u16, enable: bool) -> JointCommand {
     JointCommand {
         cycle,
-        mode: mode_of_setpoint(sp.mode),
-        control: ControlWord {
-            enable,
-            clear_fault: false,
-            quick_stop: false,
-        },
+        mode: sp.mode,
+        control: ControlWord::empty().with_enable(enable),
         torque_nm: sp.torque_nm,
         theta_d_rad: sp.theta_d_rad,
         gravity_nm: sp.gravity_nm,
@@ -41,8 +36,8 @@ pub fn command_to_wire(c: &JointCommand, joint: u8) -> wire::JointCommand {
     wire::JointCommand {
         cycle: c.cycle,
         joint,
-        mode: mode_to_wire(c.mode),
-        control: control_to_wire(c.control),
+        mode: c.mode,
+        control: c.control,
         torque_nm: c.torque_nm,
         theta_d_rad: c.theta_d_rad,
         gravity_nm: c.gravity_nm,
@@ -79,7 +74,7 @@ pub fn encode_output<const N: usize>(
 /// The Cartesian task's feedback from a received wire state.
 pub fn feedback_of(s: &JointState) -> JointFeedback {
     JointFeedback {
-        health: health_of(s.node_state),
+        health: s.node_state,
         theta_rad: s.theta_rad,
         theta_dot_rad_s: s.theta_dot_rad_s,
         tau_nm: s.tau_nm,
@@ -91,7 +86,7 @@ pub fn feedback_of(s: &JointState) -> JointFeedback {
 /// task refuses it (a running task holds the arm: its BadFeedback reaction). Zeros instead would
 /// be read as a joint at θ = 0.
 pub const MISSING_FEEDBACK: JointFeedback = JointFeedback {
-    health: JointHealth::Off,
+    health: NodeState::Disabled,
     theta_rad: f32::NAN,
     theta_dot_rad_s: f32::NAN,
     tau_nm: f32::NAN,
@@ -141,21 +136,20 @@ impl<const N: usize> StateTable<N> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::cartesian::JointMode;
-    use crate::joint::CommandMode;
+    use crate::joint::Mode;
 
     fn output() -> CartesianOutput<3> {
         CartesianOutput {
             enable: true,
             joints: [
                 JointSetpoint {
-                    mode: JointMode::Torque,
+                    mode: Mode::Torque,
                     torque_nm: 1.0,
                     gravity_nm: 2.0,
                     ..JointSetpoint::default()
                 },
                 JointSetpoint {
-                    mode: JointMode::Impedance,
+                    mode: Mode::Impedance,
                     torque_nm: 0.5,
                     gravity_nm: -1.0,
                     theta_d_rad: 0.3,
@@ -163,7 +157,7 @@ mod tests {
                     damping_nms_per_rad: 4.0,
                 },
                 JointSetpoint {
-                    mode: JointMode::Hold,
+                    mode: Mode::Hold,
                     gravity_nm: 7.0,
                     ..JointSetpoint::default()
                 },
@@ -174,12 +168,12 @@ mod tests {
     #[test]
     fn setpoints_become_commands_with_the_enable_bit_only() {
         let cmds = commands_of_output(42, &output());
-        assert_eq!(cmds[0].mode, CommandMode::Torque);
-        assert_eq!(cmds[1].mode, CommandMode::Impedance);
-        assert_eq!(cmds[2].mode, CommandMode::Hold);
+        assert_eq!(cmds[0].mode, Mode::Torque);
+        assert_eq!(cmds[1].mode, Mode::Impedance);
+        assert_eq!(cmds[2].mode, Mode::Hold);
         for c in &cmds {
             assert_eq!(c.cycle, 42);
-            assert!(c.control.enable && !c.control.clear_fault && !c.control.quick_stop);
+            assert!(c.control.enable() && !c.control.clear_fault() && !c.control.quick_stop());
         }
         assert_eq!(cmds[1].stiffness_nm_per_rad, 500.0);
         let w = commands_to_wire(&cmds);
@@ -192,7 +186,7 @@ mod tests {
                 ..output()
             },
         );
-        assert!(off.iter().all(|c| !c.control.enable));
+        assert!(off.iter().all(|c| !c.control.enable()));
     }
 
     #[test]
@@ -238,13 +232,16 @@ mod tests {
     fn stale_or_unheard_joints_are_missing_not_zero() {
         let mut t = StateTable::<2>::new();
         let fb = t.feedback(10, 2);
-        assert!(fb.iter().all(|f| f.health == JointHealth::Off && f.theta_rad.is_nan()));
+        assert!(
+            fb.iter()
+                .all(|f| f.health == NodeState::Disabled && f.theta_rad.is_nan())
+        );
         t.update(1, state(9, 0.5));
         t.update(2, state(7, 0.25));
         t.update(0, state(10, 9.0)); // the master's own id: ignored
         t.update(3, state(10, 9.0)); // beyond N: ignored
         let fb = t.feedback(10, 2);
-        assert_eq!(fb[0].health, JointHealth::Enabled);
+        assert_eq!(fb[0].health, NodeState::Enabled);
         assert_eq!(fb[0].theta_rad, 0.5);
         assert!(fb[1].theta_rad.is_nan(), "3 cycles old with max_age 2");
         assert_eq!(t.get(2).map(|s| s.cycle), Some(7));

@@ -2,8 +2,6 @@
 //! messages of `shared_model::wire`, in one place, so the boards, the HIL nodes and the
 //! in-process world put the same numbers on the bus (the wire quantises: 1 µrad, 0.01 N m, …).
 //!
-//! * [`codes`]: modes, node states, control words, limit flags, fault codes (a firmware fault
-//!   without a wire code travels as `INTERNAL`), the Cartesian task's [`JointHealth`].
 //! * [`joint`] (joint side): wire command → [`JointCommand`] ([`command_from_wire`]: NaN
 //!   impedance fields become 0 for the modes that do not read them), [`JointStateReport`] → wire
 //!   state, STATE and EMCY frames.
@@ -21,12 +19,11 @@
 //! `no_std`, no heap; nothing here panics (the frame encoders cannot fail, decoders return
 //! `Result`).
 //!
-//! [`JointHealth`]: crate::cartesian::JointHealth
+//! [`NodeState`]: crate::cartesian::NodeState
 //! [`JointCommand`]: crate::joint::JointCommand
 //! [`JointStateReport`]: crate::joint::JointStateReport
 //! [`JointFeedback`]: crate::cartesian::JointFeedback
 
-pub mod codes;
 pub mod joint;
 pub mod loopback;
 pub mod master;
@@ -34,10 +31,6 @@ pub mod params;
 pub mod phase_lock;
 pub mod sync_watch;
 
-pub use codes::{
-    control_from_wire, control_to_wire, fault_to_wire, health_of, health_of_node_state, limits_to_wire, mode_from_wire,
-    mode_of_setpoint, mode_to_wire, state_to_wire,
-};
 pub use joint::{
     command_from_wire, emergency_frame, fault_latched, heartbeat_frame, state_frame, state_frame_with, state_of,
     sync_lost_frame,

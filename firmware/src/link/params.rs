@@ -167,7 +167,7 @@ fn write(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::joint::{CommandMode, ControlWord, JointCommand, JointInput, NodeState, SensorSample};
+    use crate::joint::{ControlWord, JointCommand, JointInput, Mode, NodeState, SensorSample};
     use shared_model::wire::schedule::SYNC_TIMEOUT_CYCLES;
 
     const CYCLE_S: f32 = 0.001;
@@ -282,12 +282,13 @@ mod tests {
         for k in 0..300u32 {
             let cmd = JointCommand {
                 cycle: (k / 3 + 1) as u16,
-                mode: CommandMode::Torque,
+                mode: Mode::Torque,
                 // Enable low until the joint is Ready, then high (the edge enables).
-                control: ControlWord {
-                    enable: k >= 150,
-                    ..Default::default()
-                },
+                control: (if k >= 150 {
+                    ControlWord::ENABLE
+                } else {
+                    ControlWord::empty()
+                }),
                 ..JointCommand::default()
             };
             ctl.tick(&JointInput {

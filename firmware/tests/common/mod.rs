@@ -9,7 +9,7 @@
 #![allow(dead_code, clippy::unwrap_used, clippy::expect_used)]
 
 use firmware::joint::{
-    CommandMode, ControlWord, JointCommand, JointConfig, JointController, JointInput, JointOutput, SensorSample,
+    ControlWord, JointCommand, JointConfig, JointController, JointInput, JointOutput, Mode, SensorSample,
 };
 
 pub const RATE_HZ: f32 = 3000.0;
@@ -92,14 +92,11 @@ impl TinyJoint {
     }
 }
 
-pub fn command(cycle: u16, mode: CommandMode, enable: bool, torque_nm: f32) -> JointCommand {
+pub fn command(cycle: u16, mode: Mode, enable: bool, torque_nm: f32) -> JointCommand {
     JointCommand {
         cycle,
         mode,
-        control: ControlWord {
-            enable,
-            ..Default::default()
-        },
+        control: ControlWord::empty().with_enable(enable),
         torque_nm,
         ..Default::default()
     }
@@ -159,7 +156,7 @@ impl Rig {
     }
 
     /// Seeds, then enables in `mode` with torque `u` (enable low for a few cycles first).
-    pub fn enable(&mut self, mode: CommandMode, u: f32) {
+    pub fn enable(&mut self, mode: Mode, u: f32) {
         self.run(12, &mut |c| Some(command(c, mode, false, u)));
         self.run(3, &mut |c| Some(command(c, mode, true, u)));
         assert_eq!(self.ctrl.node_state(), firmware::joint::NodeState::Enabled);

@@ -27,7 +27,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use firmware::cartesian::validation::Active;
-use firmware::cartesian::{CartesianTask, JointFeedback, JointHealth, Reject, StiffnessFrame, TaskState};
+use firmware::cartesian::{CartesianTask, JointFeedback, NodeState, Reject, StiffnessFrame, TaskState};
 use firmware::joint::JointStateReport;
 use firmware::link::{MISSING_FEEDBACK, encode_output, feedback_of, through_wire_reports};
 use host_sim::ipc::SensorFrame;
@@ -383,7 +383,7 @@ fn run_n<const N: usize>(spec: &NodeSpec, s: &Scenario, stop: &AtomicBool) -> Re
             // the first command once the joints report valid sensors (retried while the task has
             // no feedback, up to 0.1 s), then enable; timed commands once every joint is enabled
             // (the world's brakes are off: the first cycle whose states are all Enabled).
-            running |= fb.iter().all(|f| f.health == JointHealth::Enabled);
+            running |= fb.iter().all(|f| f.health == NodeState::Enabled);
             if !started {
                 match task.command(&setup.command) {
                     Ok(()) => {
@@ -454,11 +454,11 @@ fn run_n<const N: usize>(spec: &NodeSpec, s: &Scenario, stop: &AtomicBool) -> Re
                 st.torque[i] = out.joints[i].torque_nm;
                 st.gravity[i] = out.joints[i].gravity_nm;
                 st.health[i] = match fb[i].health {
-                    JointHealth::Off => 0,
-                    JointHealth::Ready => 1,
-                    JointHealth::Enabled => 2,
-                    JointHealth::Holding => 3,
-                    JointHealth::Faulted => 4,
+                    NodeState::Disabled => 0,
+                    NodeState::Ready => 1,
+                    NodeState::Enabled => 2,
+                    NodeState::Hold => 3,
+                    NodeState::Fault => 4,
                 };
             }
             st.missing_mask = missing_mask;

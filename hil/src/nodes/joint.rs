@@ -686,7 +686,7 @@ fn note(o: &mut JointOutcome, k: u64, r: &firmware::joint::JointStateReport, tau
         o.stop_tick.get_or_insert(k);
     }
     if r.node_state == NodeState::Fault && o.fault.is_none() {
-        o.fault = Some((k, format!("{:?}", r.fault)));
+        o.fault = Some((k, r.fault.name_or_unknown().to_string()));
     }
 }
 
@@ -714,9 +714,9 @@ fn status_of(io: &Io, nodes: &[Node], k: u64, t: f64, flags: u32, lateness: &Lat
             joint: n.joint as u32,
             node_state: r.node_state as u8,
             mode: r.mode as u8,
-            fault: r.fault as u8,
+            fault: r.fault.0,
             stopping: u8::from(r.stopping),
-            limits: r.limits.0,
+            limits: r.limits.bits(),
             commanded: u8::from(n.commanded),
             reserved: [0; 2],
             rejected_commands: r.rejected_commands,

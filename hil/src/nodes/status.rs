@@ -161,7 +161,7 @@ pub struct CartesianStatus {
     pub torque: [f32; MAX_JOINTS],
     /// Gravity torques sent (N m).
     pub gravity: [f32; MAX_JOINTS],
-    /// Joint health as seen (firmware `JointHealth` number).
+    /// Joint health as seen (firmware `NodeState` number).
     pub health: [u8; MAX_JOINTS],
     /// Joints whose state was missing this cycle (bit i).
     pub missing_mask: u32,

@@ -799,9 +799,9 @@ fn hil_figures<const N: usize>(
             HilFaultKind::StuckTorque | HilFaultKind::EncoderJump => {
                 let j = f.joint.unwrap_or(1) - 1;
                 let want = if f.kind == HilFaultKind::StuckTorque {
-                    "TorqueSensorStuck"
+                    "TORQUE_SENSOR_STUCK"
                 } else {
-                    "EncoderJump"
+                    "ENCODER_JUMP"
                 };
                 let got = fault_of(j);
                 put(&name("fault_latency_ms"), got.as_ref().map_or(f64::NAN, |x| ms(x.0)));

@@ -24,7 +24,7 @@
 
 use firmware::cartesian::{CartesianOutput, CartesianTask, JointFeedback};
 use firmware::joint::{JointCommand, JointController, JointInput, JointStateReport, NodeState, SensorSample};
-use firmware::link::{CommandLoopback, commands_of_output, health_of_node_state, through_wire_reports};
+use firmware::link::{CommandLoopback, commands_of_output, through_wire_reports};
 use host_sim::plant::{MotorCommand, Plant, PlantError};
 
 /// A fault active in a time window.
@@ -129,7 +129,7 @@ impl<const N: usize> World<N> {
         core::array::from_fn(|i| {
             let r = &self.reports[i];
             JointFeedback {
-                health: health_of_node_state(r.node_state),
+                health: r.node_state,
                 theta_rad: r.theta_rad,
                 theta_dot_rad_s: r.theta_dot_rad_s,
                 tau_nm: r.tau_nm,

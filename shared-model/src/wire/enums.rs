@@ -59,8 +59,10 @@ macro_rules! u8_enum {
 
 u8_enum!(
     /// What the joint does with its command (one per joint, chosen by the Cartesian tier).
+    #[derive(Default)]
     Mode {
         /// No torque: the motor is off (brakes closed on a real arm).
+        #[default]
         Disabled = 0,
         /// `torque_nm` is the intermediate input u of the passivity-based controller (seed 002 ch. 7):
         /// τ_m = B B_θ⁻¹ u + (I − B B_θ⁻¹) τ − D_τ τ̇ runs in the joint.
@@ -78,8 +80,10 @@ u8_enum!(
 
 u8_enum!(
     /// The node state machine, CiA 402 style (the joint tier defines the transitions).
+    #[derive(Default)]
     NodeState {
         /// Power stage off; waiting for `enable`.
+        #[default]
         Disabled = 0,
         /// Healthy and synchronised, power stage off, ready to enable.
         Ready = 1,
@@ -178,6 +182,12 @@ macro_rules! u8_bits {
             }
         }
 
+        impl core::ops::BitOrAssign for $name {
+            fn bitor_assign(&mut self, rhs: $name) {
+                *self = self.union(rhs);
+            }
+        }
+
         impl From<$name> for u8 {
             fn from(v: $name) -> u8 {
                 v.0
@@ -218,6 +228,8 @@ u8_bits!(
         MOTOR_TORQUE = 3,
         /// The command was clamped to a configured limit.
         COMMAND_CLAMPED = 4,
+        /// No fresh command for more than one command period: the joint runs on the last one.
+        COMMAND_LATE = 5,
     }
 );
 
@@ -294,8 +306,73 @@ fault_codes!(
     TIMING_VIOLATION = 43,
     /// Internal inconsistency (bad configuration, failed self test).
     INTERNAL = 44,
+    /// The torque sensor flagged its sample invalid, or the value is NaN/∞.
+    TORQUE_SENSOR_INVALID = 45,
+    /// The torque reading disagrees with the motor dynamics (momentum residual too large).
+    TORQUE_SENSOR_IMPLAUSIBLE = 46,
+    /// The motor encoder flagged its sample invalid, or the value is NaN/∞.
+    ENCODER_INVALID = 47,
+    /// The link-side position sensor disagrees with q = θ − K⁻¹τ.
+    LINK_ENCODER_MISMATCH = 48,
+    /// At power-up the absolute link position disagrees with the motor side through the gear.
+    ABSOLUTE_POSITION_MISMATCH = 49,
     /// Notice: a configured limit is clamping the command.
     NOTICE_LIMIT_ACTIVE = 96,
     /// Notice: commands are being rejected (see the rejected counter).
     NOTICE_COMMAND_REJECTED = 97,
 );
+
+impl ControlWord {
+    /// The ENABLE bit.
+    pub const fn enable(self) -> bool {
+        self.contains(ControlWord::ENABLE)
+    }
+    /// The CLEAR_FAULT bit.
+    pub const fn clear_fault(self) -> bool {
+        self.contains(ControlWord::CLEAR_FAULT)
+    }
+    /// The QUICK_STOP bit.
+    pub const fn quick_stop(self) -> bool {
+        self.contains(ControlWord::QUICK_STOP)
+    }
+    /// The word with ENABLE set to `on` and the other bits unchanged.
+    #[must_use]
+    pub const fn with_enable(self, on: bool) -> Self {
+        if on {
+            self.union(ControlWord::ENABLE)
+        } else {
+            ControlWord(self.0 & !1)
+        }
+    }
+}
+
+impl Mode {
+    /// True for the modes that run the torque loop on a commanded input (not Disabled, not Hold).
+    pub fn is_operating(self) -> bool {
+        matches!(self, Mode::Torque | Mode::DesiredTorque | Mode::Impedance)
+    }
+}
+
+impl NodeState {
+    /// True in the states in which the power stage may produce torque (Enabled, Hold).
+    pub fn motor_on(self) -> bool {
+        matches!(self, NodeState::Enabled | NodeState::Hold)
+    }
+}
+
+impl FaultCode {
+    /// True for a latched fault (band 32..=95): it stays until `clear_fault`.
+    pub fn is_latched(self) -> bool {
+        (32..=95).contains(&self.0)
+    }
+
+    /// True for the faults of the motor encoder, after which θ̇ cannot be trusted.
+    pub fn is_encoder_fault(self) -> bool {
+        matches!(self, FaultCode::ENCODER_INVALID | FaultCode::ENCODER_JUMP)
+    }
+
+    /// The defined name, or "UNKNOWN" (for logs and reports).
+    pub fn name_or_unknown(self) -> &'static str {
+        self.name().unwrap_or("UNKNOWN")
+    }
+}

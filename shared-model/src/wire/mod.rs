@@ -68,7 +68,7 @@ pub use validator::{Rejection, RxCounters, Validator};
 /// that replaces the command frame in the cycles it is sent (the impedance frame is gone).
 /// 2: the end-to-end CRC in the last two bytes of every frame, 9 joints per command frame.
 /// 1: no CRC, 10 joints per command frame.
-pub const PROTOCOL_VERSION: u8 = 4;
+pub const PROTOCOL_VERSION: u8 = 5;
 
 /// The cycle period, µs (1 kHz).
 pub const CYCLE_US: u32 = 1000;

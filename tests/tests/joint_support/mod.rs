@@ -5,8 +5,7 @@
 #![allow(dead_code, clippy::unwrap_used, clippy::expect_used)]
 
 use firmware::joint::{
-    CommandMode, ControlWord, JointCommand, JointConfig, JointController, JointInput, JointOutput, NodeState,
-    SensorSample,
+    ControlWord, JointCommand, JointConfig, JointController, JointInput, JointOutput, Mode, NodeState, SensorSample,
 };
 use host_sim::plant::{MotorCommand, Plant, PlantConfig, PlantState};
 use nalgebra::SVector;
@@ -118,7 +117,7 @@ impl<const N: usize> Rig<N> {
         let mut low = |c: u16, o: &[JointOutput; N]| {
             central(c, o).map(|x| {
                 x.map(|mut x| {
-                    x.control.enable = false;
+                    x.control = ControlWord::from_bits_truncate(x.control.bits() & !ControlWord::ENABLE.bits());
                     x
                 })
             })
@@ -137,14 +136,11 @@ impl<const N: usize> Rig<N> {
 }
 
 /// A command of `mode` with enable set.
-pub fn cmd(cycle: u16, mode: CommandMode, torque_nm: f32) -> JointCommand {
+pub fn cmd(cycle: u16, mode: Mode, torque_nm: f32) -> JointCommand {
     JointCommand {
         cycle,
         mode,
-        control: ControlWord {
-            enable: true,
-            ..Default::default()
-        },
+        control: ControlWord::ENABLE,
         torque_nm,
         ..Default::default()
     }
@@ -158,7 +154,7 @@ pub fn hold_at(cycle: u16, cfg: &JointConfig, q_d: f64, g_d: f64) -> JointComman
         gravity_nm: g_d as f32,
         stiffness_nm_per_rad: cfg.stiffness_nm_per_rad,
         damping_nms_per_rad: 0.5 * cfg.acceptance.damping_max_nms_per_rad,
-        ..cmd(cycle, CommandMode::Impedance, 0.0)
+        ..cmd(cycle, Mode::Impedance, 0.0)
     }
 }
 

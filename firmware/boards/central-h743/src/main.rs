@@ -25,7 +25,7 @@ mod app {
     use core::sync::atomic::{AtomicU32, Ordering};
 
     use fdcan::interrupt::Interrupt;
-    use firmware::cartesian::command::{CartesianCommand, Command, JointHealth};
+    use firmware::cartesian::command::{CartesianCommand, Command, NodeState};
     use firmware::cartesian::{CartesianConfig, CartesianTask};
     use heapless::spsc::{Consumer, Producer, Queue};
     use shared_model::wire::CommandTx;
@@ -122,7 +122,7 @@ mod app {
             let cycle = *l.cycle;
             l.states.update(l.states_in);
             let fb = l.states.feedback(cycle);
-            if !*l.commanded && fb.iter().all(|j| j.health == JointHealth::Ready) {
+            if !*l.commanded && fb.iter().all(|j| j.health == NodeState::Ready) {
                 // All joints up: hold the current pose, then enable.
                 let cmd = CartesianCommand::diagonal([2000.0, 2000.0, 2000.0, 200.0, 200.0, 200.0]);
                 *l.commanded = l.task.command(&Command::Cartesian(cmd)).is_ok();

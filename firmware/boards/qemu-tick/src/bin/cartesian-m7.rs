@@ -15,7 +15,7 @@
 
 use core::hint::black_box;
 
-use firmware::cartesian::command::{CartesianCommand, Command, JointFeedback, JointHealth, NullspaceCommand};
+use firmware::cartesian::command::{CartesianCommand, Command, JointFeedback, NodeState, NullspaceCommand};
 use firmware::cartesian::{CartesianConfig, CartesianOutput, CartesianTask, NullspaceLaw, TaskState};
 use nalgebra::SVector;
 use qemu_tick::Bench;
@@ -55,7 +55,7 @@ fn feedback(
     model: &RobotModel<f32, 7>,
     ws: &mut Workspace<f32, 7>,
     k: u32,
-    health: JointHealth,
+    health: NodeState,
     tau_prev: &mut SVector<f32, 7>,
 ) -> [JointFeedback; 7] {
     let (q, qd) = motion(k);
@@ -96,7 +96,7 @@ fn main() -> ! {
     // Joints Ready; the first tick gives the task q; then the command and the enable request;
     // tick until the task enables the joints (not measured).
     let mut k = 0u32;
-    let fb = feedback(&model, &mut ws, k, JointHealth::Ready, &mut tau_prev);
+    let fb = feedback(&model, &mut ws, k, NodeState::Ready, &mut tau_prev);
     task.tick(&fb);
     k += 1;
     let stiffness = model.stiffness();
@@ -113,7 +113,7 @@ fn main() -> ! {
     task.enable();
     let mut enabled = false;
     while !enabled && k < 20 {
-        let fb = feedback(&model, &mut ws, k, JointHealth::Ready, &mut tau_prev);
+        let fb = feedback(&model, &mut ws, k, NodeState::Ready, &mut tau_prev);
         enabled = task.tick(&fb).enable;
         k += 1;
     }
@@ -127,7 +127,7 @@ fn main() -> ! {
     );
     let mut cartesian = 0u32;
     for _ in 0..TICKS {
-        let fb = feedback(&model, &mut ws, k, JointHealth::Enabled, &mut tau_prev);
+        let fb = feedback(&model, &mut ws, k, NodeState::Enabled, &mut tau_prev);
         let mut out = None;
         bench.measure(&mut || {
             out = Some(cartesian_tick_entry(black_box(&mut task), black_box(&fb)));

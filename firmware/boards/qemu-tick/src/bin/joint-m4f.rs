@@ -15,8 +15,7 @@
 use core::hint::black_box;
 
 use firmware::joint::{
-    CommandMode, ControlWord, JointCommand, JointConfig, JointController, JointInput, JointOutput, NodeState,
-    SensorSample,
+    ControlWord, JointCommand, JointConfig, JointController, JointInput, JointOutput, Mode, NodeState, SensorSample,
 };
 use qemu_tick::Bench;
 use qemu_tick::out::{Line, exit};
@@ -92,11 +91,8 @@ impl Plant {
 fn command(cycle: u16, enable: bool, u_nm: f32) -> JointCommand {
     JointCommand {
         cycle,
-        mode: CommandMode::Torque,
-        control: ControlWord {
-            enable,
-            ..ControlWord::default()
-        },
+        mode: Mode::Torque,
+        control: ControlWord::empty().with_enable(enable),
         torque_nm: u_nm,
         ..JointCommand::default()
     }
