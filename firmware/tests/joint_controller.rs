@@ -87,11 +87,10 @@ fn watchdog_holds_within_three_ms_and_stops_after_the_configured_time() {
     assert_eq!(stop_at - last_cmd, stop_ticks);
     assert_eq!(rig.last.report.watchdog_trips, 1);
     assert!(max_tau <= tau_max, "torque {max_tau} above the limit {tau_max}");
-    assert!(
-        rig.plant.qd.abs() < 1e-3 && rig.plant.thetad.abs() < 1e-3,
-        "still moving"
-    );
-    assert_eq!(rig.last.report.node_state, NodeState::Hold);
+    // The stop ended with the brake closed and the power stage off (T11).
+    assert_eq!(rig.plant.thetad, 0.0, "the brake holds the motor");
+    assert_eq!(rig.last.report.node_state, NodeState::Ready);
+    assert!(rig.last.brake_engaged && !rig.last.amplifier_on && rig.last.tau_m_nm == 0.0);
 }
 
 #[test]
@@ -439,6 +438,11 @@ fn joint_impedance_gives_the_series_stiffness_of_seed_002_eq_7_7() {
     assert!(rig.plant.qd.abs() < 1e-4);
 }
 
+/// The link's kinetic energy plus the spring's, about the motor position (J).
+fn link_energy(p: &TinyJoint) -> f64 {
+    0.5 * p.m * p.qd * p.qd + 0.5 * p.k * (p.theta - p.q).powi(2)
+}
+
 #[test]
 fn quick_stop_brings_the_joint_to_standstill_and_needs_re_enabling() {
     let mut rig = Rig::new(one_link_config(), TinyJoint::one_link());
@@ -450,12 +454,36 @@ fn quick_stop_brings_the_joint_to_standstill_and_needs_re_enabling() {
     assert_eq!(out.report.node_state, NodeState::Hold);
     assert!(out.report.stopping);
     let max = rig.ctrl.config().limits.tau_m_max_nm;
-    for _ in 0..60_000 {
+    let mut parked_at = None;
+    let mut park_energy = 0.0;
+    for i in 0..60_000u32 {
         let out = rig.tick(&mut |c| Some(command(c, Mode::Torque, true, 2.0)));
         assert!(out.tau_m_nm.abs() <= max);
-        assert_eq!(out.report.node_state, NodeState::Hold);
+        match out.report.node_state {
+            NodeState::Hold => assert!(parked_at.is_none(), "back in Hold after parking"),
+            NodeState::Ready => {
+                if parked_at.is_none() {
+                    parked_at = Some(i);
+                    park_energy = link_energy(&rig.plant);
+                }
+                // Parked: the brake holds the motor, the power stage is off; the link may only
+                // swing on its spring with the energy it had (no torque feeds it).
+                assert!(out.brake_engaged && !out.amplifier_on && out.tau_m_nm == 0.0);
+                assert_eq!(rig.plant.thetad, 0.0);
+                assert!(link_energy(&rig.plant) <= park_energy * 1.001 + 1e-12);
+            }
+            s => panic!("{s:?} during the stop"),
+        }
     }
-    assert!(rig.plant.thetad.abs() < 1e-3 && rig.plant.qd.abs() < 1e-3);
+    // Stopped, braked, power stage off: the enable held high does not restart it.
+    let parked_at = parked_at.expect("the stop never ended with the brake");
+    // The soft link (0.6 Hz on its spring) does not balance within the settling bound: the stop
+    // brakes after the ramp plus the bound (`stop_settle_max_s`) whatever the swing.
+    let bound = rig.ctrl.config().supervision.stop_settle_max_s + 0.5;
+    assert!(
+        f64::from(parked_at) < f64::from(bound) * 3000.0,
+        "parked after {parked_at} ticks"
+    );
     rig.run(3, &mut |c| Some(command(c, Mode::Torque, false, 0.0)));
     let out = rig.run(3, &mut |c| Some(command(c, Mode::Torque, true, 0.0)));
     assert_eq!(out.report.node_state, NodeState::Enabled);

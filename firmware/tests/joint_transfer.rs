@@ -112,7 +112,10 @@ fn lose_commands(cfg: JointConfig) -> Loss {
         if stop_after.is_none() && r.stopping {
             stop_after = Some(t);
         }
-        if stop_after.is_none() {
+        if !out.amplifier_on {
+            // Parked: the brake holds the load, the power stage is off (the step to zero is the
+            // brake taking over, not a switch between laws).
+        } else if stop_after.is_none() {
             step_to_stop = step_to_stop.max(step);
             if (200..300).contains(&t) {
                 hold_law_error = hold_law_error.max((r.u_nm - (GRAVITY_NM - d_hold * r.theta_dot_rad_s)).abs());
@@ -121,8 +124,11 @@ fn lose_commands(cfg: JointConfig) -> Loss {
             step_from_stop = step_from_stop.max(step);
         }
     }
+    // The stop ended with the brake holding the motor and the power stage off; the soft link
+    // (0.6 Hz on its spring) braked at the settling bound, still swinging by a few mrad/s.
+    assert!(rig.last.brake_engaged && !rig.last.amplifier_on, "not parked");
     assert!(
-        rig.plant.qd.abs() < 1e-3 && rig.plant.thetad.abs() < 1e-3,
+        rig.plant.qd.abs() < 0.02 && rig.plant.thetad == 0.0,
         "not at standstill: q̇ {}, θ̇ {}",
         rig.plant.qd,
         rig.plant.thetad

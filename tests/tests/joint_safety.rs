@@ -112,7 +112,9 @@ fn lost_commands_hold_within_3_ms_then_stop_under_control_without_sagging() {
     let drift = (s.q - q_stop_start).amax();
     assert!(drift < 0.1, "moved {drift} rad after the stop began");
     for (i, o) in rig.out.iter().enumerate() {
-        assert_eq!(o.report.node_state, NodeState::Hold, "joint {i}");
+        // The stop ended at standstill with the brake closed and the power stage off (T11).
+        assert_eq!(o.report.node_state, NodeState::Ready, "joint {i}");
+        assert!(o.brake_engaged && !o.amplifier_on, "joint {i}");
         assert_eq!(o.report.watchdog_trips, 1);
     }
 }

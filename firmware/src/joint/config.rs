@@ -145,6 +145,25 @@ pub struct Supervision {
     /// last applied torque to the new law over this time (linear ramp of the switching offset).
     /// 0 switches at once. Faults and disabling are never blended.
     pub transfer_time_s: f32,
+    /// Standstill: |θ̇| below this (rad/s) for [`Self::standstill_time_s`] ends a controlled stop
+    /// (its reference at rest) and the fault reaction: the brake engages.
+    pub standstill_speed_rad_s: f32,
+    /// How long |θ̇| must stay below the standstill speed (s).
+    pub standstill_time_s: f32,
+    /// Standstill also needs the link in balance: |τ − g| below K times this deflection (rad),
+    /// with g the commanded gravity torque, so the brake does not lock the motor under a link
+    /// that still swings on its spring; a joint that cannot balance (a wrong g) brakes after
+    /// [`Self::stop_settle_max_s`] at rest.
+    pub standstill_deflection_rad: f32,
+    /// A controlled stop whose reference is at rest brakes after this long (s) even if the link
+    /// has not balanced: the bound on the stop's duration (after the ramp).
+    pub stop_settle_max_s: f32,
+    /// Closing time of the spring-applied brake (s): the motor holds the joint this long after
+    /// the brake was told to engage, then the power stage goes off (stop category 1 → 0).
+    pub brake_close_time_s: f32,
+    /// The fault reaction (motor damping plus gravity, no torque feedback) lasts at most this long
+    /// (s) before the brake engages whatever the speed.
+    pub fault_reaction_max_s: f32,
 }
 
 /// Everything one joint node needs, in SI units (persisted; validated once by
@@ -256,6 +275,22 @@ pub mod defaults {
     pub const WATCHDOG_MISSED_CYCLES: u8 = 3;
     /// Hold lasts 100 ms without commands before the controlled stop.
     pub const STOP_DELAY_S: f32 = 0.1;
+    /// Standstill below 2 mrad/s, motor and link side, for 50 ms ends a stop: the brake engages
+    /// (a link braked faster swings on afterwards; with noisy sensors the settling bound
+    /// [`STOP_SETTLE_MAX_S`] ends the stop instead).
+    pub const STANDSTILL_SPEED_RAD_S: f32 = 0.002;
+    /// See [`STANDSTILL_SPEED_RAD_S`].
+    pub const STANDSTILL_TIME_S: f32 = 0.05;
+    /// The link balances to within 0.5 mrad of deflection before the brake closes (so it swings
+    /// less than about 1 mrad after).
+    pub const STANDSTILL_DEFLECTION_RAD: f32 = 5.0e-4;
+    /// A stop brakes at most 3 s after its ramp (a soft joint's link needs seconds to balance:
+    /// the one-link arm's 0.6 Hz; the LWR's joints settle in about 0.1 s).
+    pub const STOP_SETTLE_MAX_S: f32 = 3.0;
+    /// Spring-applied holding brakes of this size close in 20–50 ms: the motor holds for 50 ms.
+    pub const BRAKE_CLOSE_TIME_S: f32 = 0.05;
+    /// The fault reaction (no torque feedback) brakes the joint within 0.5 s.
+    pub const FAULT_REACTION_MAX_S: f32 = 0.5;
     /// The stop ramp reaches standstill from the speed limit in 0.25 s (the reference is dragged
     /// along when the torque limit does not allow it).
     pub const STOP_TIME_FROM_MAX_SPEED_S: f32 = 0.25;
@@ -391,6 +426,12 @@ impl JointConfig {
                 stop_torque_max_nm: 0.5 * tau_max,
                 fault_damping_nms_per_rad: hold_damping,
                 transfer_time_s: defaults::TRANSFER_TIME_S,
+                standstill_speed_rad_s: defaults::STANDSTILL_SPEED_RAD_S,
+                standstill_time_s: defaults::STANDSTILL_TIME_S,
+                standstill_deflection_rad: defaults::STANDSTILL_DEFLECTION_RAD,
+                stop_settle_max_s: defaults::STOP_SETTLE_MAX_S,
+                brake_close_time_s: defaults::BRAKE_CLOSE_TIME_S,
+                fault_reaction_max_s: defaults::FAULT_REACTION_MAX_S,
             },
         })
     }
@@ -459,6 +500,12 @@ pub(crate) struct Coeffs {
     pub stop_drag: f32,
     pub fault_damping: f32,
     pub transfer: TransferConfig,
+    pub still_speed: f32,
+    pub still_torque: f32,
+    pub still_ticks: u32,
+    pub brake_ticks: u32,
+    pub fault_reaction_ticks: u32,
+    pub settle_ticks: u32,
 }
 
 impl Coeffs {
@@ -654,6 +701,24 @@ impl Coeffs {
 
         let transfer = TransferConfig::new(v.transfer_time_s, c.rate_hz)
             .map_err(invalid("supervision.transfer_time_s", v.transfer_time_s))?;
+        let ticks_of = |field: &'static str, t: f32, min: f32| {
+            let n = libm::roundf(t * c.rate_hz);
+            check(field, t, t >= min && n < 1.0e9).map(|()| n as u32)
+        };
+        check(
+            "supervision.standstill_speed_rad_s",
+            v.standstill_speed_rad_s,
+            v.standstill_speed_rad_s > 0.0 && v.standstill_speed_rad_s < l.qd_max_rad_s,
+        )?;
+        let still_ticks = ticks_of("supervision.standstill_time_s", v.standstill_time_s, dt_s)?;
+        check(
+            "supervision.standstill_deflection_rad",
+            v.standstill_deflection_rad,
+            v.standstill_deflection_rad > 0.0 && v.standstill_deflection_rad < 0.1,
+        )?;
+        let brake_ticks = ticks_of("supervision.brake_close_time_s", v.brake_close_time_s, 0.0)?;
+        let fault_reaction_ticks = ticks_of("supervision.fault_reaction_max_s", v.fault_reaction_max_s, dt_s)?;
+        let settle_ticks = ticks_of("supervision.stop_settle_max_s", v.stop_settle_max_s, dt_s)?;
 
         Ok(Self {
             dt_s,
@@ -691,6 +756,12 @@ impl Coeffs {
             stop_drag: v.stop_torque_max_nm / v.stop_stiffness_nm_per_rad,
             fault_damping: v.fault_damping_nms_per_rad,
             transfer,
+            still_speed: v.standstill_speed_rad_s,
+            still_torque: k * v.standstill_deflection_rad,
+            still_ticks,
+            brake_ticks,
+            fault_reaction_ticks,
+            settle_ticks,
         })
     }
 }

@@ -34,6 +34,17 @@ pub enum ReconfigureError {
     Invalid(ConfigError),
 }
 
+/// The spring-applied holding brake as the tick commands it (closed without power).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Brake {
+    /// Released: the motor carries the joint.
+    Released,
+    /// Told to engage; the motor keeps holding for this many more ticks (the closing time).
+    Closing(u32),
+    /// Closed: it holds the motor side; the power stage may go off.
+    Closed,
+}
+
 /// One joint node: configuration, coefficients and all state. See the module docs.
 #[derive(Clone, Debug)]
 pub struct JointController {
@@ -67,6 +78,11 @@ pub struct JointController {
     tau_m_prev: f32,
     // Bumpless transfer between motor-on laws (an offset on u, ramped to zero).
     transfer: Transfer,
+    // Standstill and the holding brake.
+    still_count: u32,
+    rest_ticks: u32,
+    brake: Brake,
+    fault_ticks: u32,
     // Counters.
     rejected: u32,
     last_reject: RejectReason,
@@ -106,6 +122,10 @@ impl JointController {
             stop_vel: 0.0,
             tau_m_prev: 0.0,
             transfer: Transfer::default(),
+            still_count: 0,
+            rest_ticks: 0,
+            brake: Brake::Closed,
+            fault_ticks: 0,
             rejected: 0,
             last_reject: RejectReason::None,
             faults: 0,
@@ -149,7 +169,9 @@ impl JointController {
         let s = &input.sample;
         let now = input.now;
         let state = self.sm.state;
-        let driving = matches!(state, NodeState::Enabled | NodeState::Hold);
+        // The motor drives the joint freely (the stuck-sensor and momentum checks assume it; a
+        // closing brake takes torque the model does not know).
+        let driving = matches!(state, NodeState::Enabled | NodeState::Hold) && self.brake == Brake::Released;
         let seeded = self.seed_count >= c.seed_ticks;
         let mut fault = FaultCode::NONE;
         let mut set = |code: FaultCode| {
@@ -280,6 +302,7 @@ impl JointController {
             command: accepted.as_ref(),
             watchdog_expired: since >= c.watchdog_ticks,
             stop_due: since >= c.stop_ticks,
+            parked: self.brake == Brake::Closed,
         });
         let mut start_stop = false;
         // A switch from one motor-on law to another (T5, T6, T8, a mode change): blend (§2 of
@@ -297,9 +320,16 @@ impl JointController {
                 start_stop = true;
                 switched = true;
             }
-            Transition::Enabled => switched = driving,
+            Transition::Enabled => {
+                switched = driving;
+                self.brake = Brake::Released;
+            }
             Transition::ModeChange => switched = true,
-            Transition::Fault(_) => self.faults = self.faults.wrapping_add(1),
+            Transition::Fault(_) => {
+                self.faults = self.faults.wrapping_add(1);
+                self.fault_ticks = 0;
+                self.still_count = 0;
+            }
             Transition::FaultCleared => {
                 self.seed_count = 0;
                 self.theta_diff.reset();
@@ -312,6 +342,8 @@ impl JointController {
         if start_stop {
             self.stop_ref = self.theta;
             self.stop_vel = self.theta_dot;
+            self.still_count = 0;
+            self.rest_ticks = 0;
         }
         let state = self.sm.state;
         let motor_on = matches!(state, NodeState::Enabled | NodeState::Hold);
@@ -341,15 +373,39 @@ impl JointController {
         let (u, tau_m) = match state {
             NodeState::Disabled | NodeState::Ready => {
                 self.transfer.reset();
+                self.brake = Brake::Closed;
                 (0.0, 0.0)
             }
             NodeState::Fault => {
                 // Never blended: a fault switches at once.
                 self.transfer.reset();
                 // Fault reaction without torque feedback: last gravity torque plus motor damping
-                // if the motor was on and θ̇ can be trusted; otherwise off (the brake's job).
+                // if the motor was on and θ̇ can be trusted, until standstill (or at most the
+                // reaction time), then the brake; otherwise the brake at once.
                 let on = self.sm.motor_on_at_fault && theta_ok && !self.sm.fault.is_encoder_fault();
-                (0.0, if on { gravity - c.fault_damping * theta_dot } else { 0.0 })
+                if on {
+                    self.fault_ticks = self.fault_ticks.saturating_add(1);
+                    let due = self.fault_ticks >= c.fault_reaction_ticks;
+                    let q_dot = theta_dot - self.tau_dot * c.inv_k;
+                    let still = Still {
+                        speeds: [theta_dot, q_dot],
+                        imbalance_nm: self.tau - gravity,
+                        at_rest: true,
+                        due,
+                    };
+                    self.brake = brake_step(self.brake, &mut self.still_count, &still, c);
+                } else {
+                    self.brake = Brake::Closed;
+                }
+                let reacting = on && self.brake != Brake::Closed;
+                (
+                    0.0,
+                    if reacting {
+                        gravity - c.fault_damping * theta_dot
+                    } else {
+                        0.0
+                    },
+                )
             }
             NodeState::Enabled | NodeState::Hold => {
                 let (u0, g) = if state == NodeState::Enabled {
@@ -381,6 +437,17 @@ impl JointController {
                         0.0
                     };
                     self.stop_ref += self.stop_vel * c.dt_s;
+                    // Standstill with the reference at rest: close the brake (T11 follows).
+                    let q_dot = theta_dot - self.tau_dot * c.inv_k;
+                    let at_rest = self.stop_vel == 0.0;
+                    self.rest_ticks = if at_rest { self.rest_ticks.saturating_add(1) } else { 0 };
+                    let still = Still {
+                        speeds: [theta_dot, q_dot],
+                        imbalance_nm: self.tau - gravity,
+                        at_rest,
+                        due: self.rest_ticks >= c.settle_ticks,
+                    };
+                    self.brake = brake_step(self.brake, &mut self.still_count, &still, c);
                     let e = theta - self.stop_ref;
                     if e > c.stop_drag {
                         self.stop_ref = theta - c.stop_drag;
@@ -424,6 +491,16 @@ impl JointController {
                 }
             }
         };
+        if state == NodeState::Enabled || (state == NodeState::Hold && !self.sm.stopping) {
+            self.brake = Brake::Released;
+        }
+        let amplifier_on = match state {
+            NodeState::Enabled | NodeState::Hold => true,
+            NodeState::Fault => self.brake != Brake::Closed && tau_m != 0.0,
+            NodeState::Disabled | NodeState::Ready => false,
+        };
+        let brake_engaged = self.brake != Brake::Released;
+        let tau_m = if amplifier_on { tau_m } else { 0.0 };
         let (tau_m, clamped) = clamp_symmetric(tau_m, c.tau_m_max);
         if clamped && tau_m != 0.0 {
             limits |= LimitFlags::MOTOR_TORQUE;
@@ -440,6 +517,7 @@ impl JointController {
             },
             fault: self.sm.fault,
             stopping: self.sm.stopping,
+            brake_engaged,
             theta_rad: theta,
             tau_nm: self.tau,
             theta_dot_rad_s: theta_dot,
@@ -456,7 +534,50 @@ impl JointController {
         };
         JointOutput {
             tau_m_nm: tau_m,
+            amplifier_on,
+            brake_engaged,
             report: self.report,
         }
+    }
+}
+
+/// What decides a joint is at standstill, one tick.
+struct Still {
+    /// Motor speed θ̇ and link speed q̇ = θ̇ − K⁻¹τ̇ (rad/s).
+    speeds: [f32; 2],
+    /// τ − g: the torque the link's balance lacks (N m).
+    imbalance_nm: f32,
+    /// The stop reference no longer moves (always true in the fault reaction).
+    at_rest: bool,
+    /// Brake now whatever the motion (the reaction or the settling took too long).
+    due: bool,
+}
+
+/// One tick of the brake during a stop or the fault reaction: the motor and the link at rest and
+/// the link in balance (|τ − g| below K times the standstill deflection) for the standstill time,
+/// or `due`, start the closing; the closing time later the brake is closed. Checking the link's
+/// speed and balance keeps the brake from locking the motor under a link that still swings on
+/// its spring.
+fn brake_step(brake: Brake, still_count: &mut u32, s: &Still, c: &Coeffs) -> Brake {
+    let slow = s.speeds.iter().all(|v| v.abs() < c.still_speed);
+    let balanced = s.imbalance_nm.abs() < c.still_torque;
+    let due = s.due;
+    let still = still_count;
+    *still = if s.at_rest && slow && balanced {
+        still.saturating_add(1)
+    } else {
+        0
+    };
+    match brake {
+        Brake::Released if *still >= c.still_ticks || due => {
+            if c.brake_ticks == 0 {
+                Brake::Closed
+            } else {
+                Brake::Closing(c.brake_ticks)
+            }
+        }
+        Brake::Closing(n) if n <= 1 => Brake::Closed,
+        Brake::Closing(n) => Brake::Closing(n - 1),
+        other => other,
     }
 }

@@ -47,8 +47,14 @@ pub struct JointInput {
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct JointOutput {
     /// The motor torque command τ_m (N m, gear-reflected: motor torque × gear ratio), within the
-    /// torque limit.
+    /// torque limit; 0 whenever the power stage is off.
     pub tau_m_nm: f32,
+    /// The power stage may drive the motor (Enabled, Hold until a stop has parked the joint,
+    /// the fault reaction until its brake has closed). Off: the amplifier is disabled.
+    pub amplifier_on: bool,
+    /// The holding brake is told to engage (closing or closed). Fail-safe in hardware: the brake
+    /// engages without power, so a dead node brakes too.
+    pub brake_engaged: bool,
     /// The state report for the bus.
     pub report: JointStateReport,
 }

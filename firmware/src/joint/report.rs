@@ -17,8 +17,10 @@ pub struct JointStateReport {
     pub mode: Mode,
     /// The latched fault (None unless in Fault).
     pub fault: FaultCode,
-    /// True once a Hold has entered its controlled stop (ramp to standstill, then stand still).
+    /// True once a Hold has entered its controlled stop (ramp to standstill, then the brake).
     pub stopping: bool,
+    /// The holding brake is engaging or engaged.
+    pub brake_engaged: bool,
     /// Motor position θ (rad, gear-reflected).
     pub theta_rad: f32,
     /// Joint torque τ as used by the loop (N m).

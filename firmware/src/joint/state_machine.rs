@@ -14,6 +14,7 @@
 //! | T8 | Hold | Hold (stopping) | no valid command for the stop delay, or quick stop |
 //! | T9 | Ready, Enabled, Hold | Fault | a sensor or motion fault (latched) |
 //! | T10 | Fault | Disabled | command: clear fault (rising edge) while the sensors are valid |
+//! | T11 | Hold (stopping) | Ready | the controlled stop is complete: standstill, brake closed (the power stage goes off; re-enabling needs `enable = 0` first) |
 //!
 //! Mode changes between Torque, DesiredTorque and Impedance happen in Enabled (no state change).
 //! In Disabled, invalid samples only restart the seeding (the drive is off, nothing to protect).
@@ -63,6 +64,8 @@ pub enum Transition {
     Fault(FaultCode),
     /// T10.
     FaultCleared,
+    /// T11: the controlled stop ended with the brake closed.
+    Parked,
 }
 
 /// This tick's inputs to the machine.
@@ -80,6 +83,8 @@ pub struct Events<'a> {
     pub watchdog_expired: bool,
     /// No valid command for the stop delay.
     pub stop_due: bool,
+    /// The controlled stop reached standstill and the brake has closed.
+    pub parked: bool,
 }
 
 /// The machine's memory.
@@ -183,6 +188,12 @@ impl Machine {
                 if ev.fault != FaultCode::NONE {
                     return self.enter_fault(ev.fault, true);
                 }
+                if self.stopping && ev.parked {
+                    self.state = NodeState::Ready;
+                    self.stopping = false;
+                    self.enable_armed = false;
+                    return Transition::Parked;
+                }
                 if let Some(c) = cmd {
                     if !c.control.enable() || c.mode == Mode::Disabled {
                         return self.enter_ready(c);
@@ -268,6 +279,7 @@ mod tests {
             command,
             watchdog_expired: false,
             stop_due: false,
+            parked: false,
         }
     }
 

@@ -35,6 +35,8 @@ pub struct TinyJoint {
     pub tau_ext: f64,
     /// Link locked (q̇ = 0 forced).
     pub locked: bool,
+    /// The motor's holding brake is engaged (θ̇ = 0 forced), as the controller commands it.
+    pub brake: bool,
 }
 
 impl TinyJoint {
@@ -51,6 +53,7 @@ impl TinyJoint {
             thetad: 0.0,
             tau_ext: 0.0,
             locked: false,
+            brake: false,
         }
     }
 
@@ -72,6 +75,9 @@ impl TinyJoint {
             (tau + self.tau_ext) / self.m
         };
         let qd = if self.locked { 0.0 } else { qd };
+        if self.brake {
+            return [qd, qdd, 0.0, 0.0];
+        }
         [qd, qdd, thd, (tau_m - tau - f) / self.b]
     }
 
@@ -89,6 +95,9 @@ impl TinyJoint {
             x = core::array::from_fn(|i| x[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
         }
         [self.q, self.qd, self.theta, self.thetad] = x;
+        if self.brake {
+            self.thetad = 0.0;
+        }
     }
 }
 
@@ -130,6 +139,13 @@ impl Rig {
             command,
         });
         assert!(out.tau_m_nm.is_finite());
+        assert!(
+            out.amplifier_on || out.tau_m_nm == 0.0,
+            "torque with the power stage off"
+        );
+        // A spring-applied brake closes within its closing time, while the motor still holds: it
+        // has closed by the time the power stage goes off.
+        self.plant.brake = out.brake_engaged && !out.amplifier_on;
         self.plant.step(f64::from(out.tau_m_nm));
         self.now = self.now.wrapping_add(1);
         self.last = out;

@@ -574,8 +574,8 @@ fn run_n<const N: usize>(spec: &NodeSpec, scenario: &Scenario, stop: &AtomicBool
             if n.joint < MAX_JOINTS {
                 act.valid_mask |= 1 << n.joint;
                 act.tau_m[n.joint] = f64::from(out.tau_m_nm);
-                // Brake request: the motor is off (not enabled, not holding).
-                if !matches!(r.node_state, NodeState::Enabled | NodeState::Hold) {
+                // Brake: closed once the joint's power stage is off.
+                if out.brake_engaged && !out.amplifier_on {
                     act.brake_mask |= 1 << n.joint;
                 }
             }

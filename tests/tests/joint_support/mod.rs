@@ -24,6 +24,8 @@ pub struct Rig<const N: usize> {
     pub now: u32,
     pub cycle: u16,
     pub out: [JointOutput; N],
+    /// The brakes follow the joints' outputs once [`Rig::start`] has released them.
+    pub started: bool,
 }
 
 /// The controller configuration of every joint of `model`, from the shared-model preset.
@@ -56,6 +58,7 @@ impl<const N: usize> Rig<N> {
             now: 0,
             cycle: 0,
             out: [JointOutput::default(); N],
+            started: false,
         }
     }
 
@@ -87,6 +90,13 @@ impl<const N: usize> Rig<N> {
             tau_m: f64::from(self.out[i].tau_m_nm),
         });
         self.plant.set_commands(&motor).unwrap();
+        if self.started {
+            // The joints' brakes: closed once a joint's power stage is off (a stop that parked,
+            // a fault reaction that ended).
+            self.plant.set_brakes(core::array::from_fn(|i| {
+                self.out[i].brake_engaged && !self.out[i].amplifier_on
+            }));
+        }
         self.plant.step().unwrap();
         self.now = self.now.wrapping_add(1);
         self.out
@@ -132,6 +142,7 @@ impl<const N: usize> Rig<N> {
             );
         }
         self.plant.set_brakes([false; N]);
+        self.started = true;
     }
 }
 
