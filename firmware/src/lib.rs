@@ -4,6 +4,8 @@
 //! * `cartesian`: the 1 kHz Cartesian impedance task (the central controller).
 //! * `link`: the fieldbus link: firmware ⇄ wire conversions (both tiers) and the joint's phase
 //!   lock to SYNC.
+//! * `node`: the sans-IO joint and master nodes that the boards, the HIL processes and the
+//!   in-process world all drive (frames in, ticks, frames and outputs out).
 //! * `blocks`: reusable control blocks (filters, differentiators, limiters, interpolator, friction
 //!   model, momentum observer) in the Config / State / step shape.
 //!
@@ -17,3 +19,4 @@ pub mod blocks;
 pub mod cartesian;
 pub mod joint;
 pub mod link;
+pub mod node;

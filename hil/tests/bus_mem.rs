@@ -26,8 +26,9 @@ impl Joints {
     }
     /// Handles everything received; replies to SYNC with the 7 states.
     fn poll(&mut self) {
-        while let Some(f) = self.ep.try_recv().unwrap() {
-            match self.v.accept(f.timestamp_us, f.frame.id, f.frame.payload()) {
+        while let Some(rx) = self.ep.try_recv().unwrap() {
+            let f = rx.frame.protocol().expect("a protocol frame");
+            match self.v.accept(rx.timestamp_us, f.id, f.payload()) {
                 Ok(Message::Sync(s)) => {
                     for j in 1..=7 {
                         let m = Message::State {
@@ -75,8 +76,9 @@ impl Master {
         }
     }
     fn poll(&mut self) {
-        while let Some(f) = self.ep.try_recv().unwrap() {
-            match self.v.accept(f.timestamp_us, f.frame.id, f.frame.payload()) {
+        while let Some(rx) = self.ep.try_recv().unwrap() {
+            let f = rx.frame.protocol().expect("a protocol frame");
+            match self.v.accept(rx.timestamp_us, f.id, f.payload()) {
                 Ok(Message::State { node, state }) => self.states.push((node, JointState::from_frame(&state))),
                 Ok(_) => {}
                 Err(e) => self.rejections.push(e),
@@ -86,11 +88,13 @@ impl Master {
 }
 
 /// One cycle as the example cycle has it: the gains frame of cycle n (instead of its command
-/// frame), SYNC(n), joints reply, master sends the commands for n + 1; µs of bus time per step.
+/// frame), SYNC(n), joints reply, master sends the commands for n + 1; µs of bus time per step
+/// (the bus model's: SYNC wins the arbitration against the gains frame and ends at 43 µs, the
+/// gains frame at about 160 µs, the seven states take about 510 µs, the command frame 127 µs).
 fn cycle(bus: &MemBus, m: &mut Master, j: &mut Joints, n: u16) {
     m.gains(n);
     m.sync(n);
-    bus.advance(100);
+    bus.advance(200);
     j.poll();
     bus.advance(600);
     m.poll();
@@ -245,11 +249,13 @@ fn reordered_and_duplicated_frames_are_refused_as_stale() {
         _ => Fault::Deliver,
     });
     m.sync(100);
-    bus.advance(10);
+    bus.advance(100);
     j.poll();
     m.ep.send(&encode_commands(101, &demo::commands(101))[0]).unwrap();
     m.ep.send(&encode_commands(102, &demo::commands(102))[0]).unwrap();
-    bus.advance(10);
+    // STATE 1 (sent on SYNC) is on the bus first; the two command frames follow it (0x100 beats
+    // the other states), 127 µs each.
+    bus.advance(500);
     j.poll();
     let stale: Vec<u16> = j
         .rejections

@@ -47,8 +47,8 @@ fn socketcan_fd_frames_arrive_unchanged_with_timestamps_and_reads_do_not_block()
             .recv_timeout(Duration::from_secs(5))
             .unwrap()
             .expect("frame within 5 s");
-        assert_eq!(rx.frame, *f, "frames arrive unchanged and in order");
-        assert!(rx.fd, "sent as CAN FD");
+        assert_eq!(rx.frame.protocol(), Some(*f), "frames arrive unchanged and in order");
+        assert_eq!(rx.frame.kind(), "FD", "sent as CAN FD");
         assert!(rx.timestamp_us >= last_ts, "timestamps do not go back");
         assert!(rx.timestamp_us + 1_000_000 >= before_us, "kernel timestamp is recent");
         last_ts = rx.timestamp_us;
@@ -202,14 +202,14 @@ fn hil_bus_monitor_decodes_live_traffic_and_names_refusals() {
     );
 }
 
-/// `hil bus param` against a joint on vcan0: the joint's side is `firmware::link::params` on a
-/// real `JointController` (a thread with its own socket), the master's side the CLI process.
+/// `hil bus param` against a joint on vcan0: the joint's side is its `firmware::node::JointNode`
+/// (a thread with its own socket, ticking at 3 kHz), the master's side the CLI process.
 #[test]
 fn hil_bus_param_reads_and_writes_a_joint_over_vcan0() {
+    use firmware::joint::SensorSample;
     use firmware::joint::{JointConfig, JointController};
-    use firmware::link::{SyncWatch, params};
-    use shared_model::wire::schedule::SYNC_TIMEOUT_CYCLES;
-    use shared_model::wire::{Message, ParamId, decode};
+    use firmware::node::{JointNode, JointNodeConfig};
+    use shared_model::wire::ParamId;
     use std::sync::Arc;
     use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -222,20 +222,27 @@ fn hil_bus_param_reads_and_writes_a_joint_over_vcan0() {
     let joint = {
         let (iface, done) = (iface.clone(), done.clone());
         std::thread::spawn(move || {
+            // The joint's own node on the bus: frames in, ticks at 3 kHz, frames out.
             let mut bus = SocketCanTransport::open(&iface).unwrap();
-            let mut ctl = JointController::new(cfg).unwrap();
-            let mut watch = SyncWatch::new(SYNC_TIMEOUT_CYCLES);
-            let mut answered = 0;
+            let mut node = JointNode::new(JointNodeConfig::protocol(3), JointController::new(cfg).unwrap()).unwrap();
+            let t0 = Instant::now();
+            let now = || firmware::node::Instant::from_nanos(t0.elapsed().as_nanos() as u64);
+            let mut next_tick = Duration::ZERO;
             while !done.load(Ordering::Relaxed) {
-                let Some(rx) = bus.recv_timeout(Duration::from_millis(50)).unwrap() else {
-                    continue;
-                };
-                if let Ok(Message::ParamRequest { node: 3, req }) = decode(rx.frame.id, rx.frame.payload()) {
-                    let resp = params::serve(3, &mut ctl, &mut watch, 0.001, &req);
-                    bus.send(&params::response_frame(3, &resp)).unwrap();
-                    answered += 1;
+                if let Some(rx) = bus.recv_timeout(Duration::from_micros(300)).unwrap() {
+                    node.handle_frame(now(), &rx.frame.as_rx(now()));
+                }
+                if t0.elapsed() >= next_tick {
+                    next_tick += Duration::from_nanos(333_333);
+                    node.handle_tick(now(), SensorSample::valid(0.0, 0.0));
+                    // Everything it sends (its states and heartbeats too: the tool skips them).
+                    while let Some(f) = node.poll_transmit() {
+                        bus.send(&f).unwrap();
+                    }
                 }
             }
+            let answered = node.stats().param_responses;
+            let ctl = node.controller().clone();
             (ctl, answered)
         })
     };
@@ -271,7 +278,7 @@ fn hil_bus_param_reads_and_writes_a_joint_over_vcan0() {
     assert!(String::from_utf8_lossy(&none.stderr).contains("did not answer"));
     done.store(true, Ordering::Relaxed);
     let (ctl, answered) = joint.join().unwrap();
-    assert_eq!(answered, 2 + ParamId::DEFINED.len());
+    assert_eq!(answered as usize, 2 + ParamId::DEFINED.len());
     assert_eq!(ctl.config().supervision.watchdog_missed_cycles, 5);
     assert_eq!(ctl.config().theta_dot_cutoff_hz, cfg.theta_dot_cutoff_hz);
 }

@@ -63,7 +63,7 @@ fn ten_percent_frame_loss_stays_stable_within_the_stated_bound() {
     let s = run_file(&scenarios().join("hil-fault-frame-loss.toml"), "shm", |_| {}).unwrap();
     assert!(s.passed, "{:?}", s.failures);
     let dropped = fig(&s, "bus.fault_dropped");
-    let seen = fig(&s, "bus.rx_accepted") + dropped;
+    let seen = fig(&s, "bus.fault_passed") + dropped;
     assert!((dropped / seen - 0.1).abs() < 0.03, "dropped {dropped} of {seen}");
     assert_eq!(fig(&s, "hil.task_safety_hold"), 0.0);
     assert!(fig(&s, "reference.max_tool_dev_m") < 1e-3);

@@ -5,7 +5,7 @@
 //! * Its parts, one job each: [`integrators`] (RK4, semi-implicit Euler), [`actuators`] (saturation,
 //!   current-loop lag), [`friction`] (smoothed Coulomb + viscous), [`sensors`] (encoders, torque
 //!   sensor, noise, delay), [`contacts`] (end stops, contact plane, external wrench), [`payload`],
-//!   [`energy`] (the energy ledger).
+//!   [`energy`] (the energy ledger), [`power_stage`] (the joints' power stages and brakes).
 //! * [`cli`]: the `host-sim` subcommands, one module each.
 #![deny(unsafe_code)]
 #![warn(missing_docs)]
@@ -19,6 +19,7 @@ pub mod integrators;
 pub mod ipc;
 pub mod payload;
 pub mod plant;
+pub mod power_stage;
 pub mod sensors;
 pub mod serve;
 

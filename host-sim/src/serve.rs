@@ -28,7 +28,8 @@ use crate::ipc::{
     ActuatorFrame, MAX_JOINTS, Pacing, RunIpc, SensorFaultSpec, SensorFrame, SensorSample, ServeConfig, Service,
     Telemetry,
 };
-use crate::plant::{DynPlant, MotorCommand, Snapshot, from_preset};
+use crate::plant::{DynPlant, Snapshot, from_preset};
+use crate::power_stage::PowerStage;
 use crate::sensors::JointSample;
 
 /// Why the plant process stopped.
@@ -126,75 +127,12 @@ impl Faults {
     }
 }
 
-/// The power stage of every joint: the command it holds, the brake, and its watchdog.
-///
-/// Brakes follow the in-process world's rule at the start: engaged, released together once every
-/// joint node has cleared its brake request (every joint enabled). After that a node's brake
-/// request (motor off: a fault, disabled) engages its brake, and the power-stage watchdog engages a
-/// silent joint's brake; neither happens in a fault-free run.
-struct PowerStage {
-    commands: Vec<MotorCommand>,
-    brakes: Vec<bool>,
-    brakes_on: bool,
-    enabled: Vec<bool>,
-    silent: Vec<u32>,
-    missing: Vec<u64>,
-    cut: Vec<Option<u64>>,
-    timeout: u32,
-}
-
-impl PowerStage {
-    fn new(n: usize, brakes: bool, timeout: u32) -> Self {
-        Self {
-            commands: vec![MotorCommand::default(); n],
-            brakes: vec![brakes; n],
-            brakes_on: brakes,
-            enabled: vec![false; n],
-            silent: vec![0; n],
-            missing: vec![0; n],
-            cut: vec![None; n],
-            timeout: timeout.max(1),
+/// Takes a node's actuator frame: fresh commands and brakes of the joints it carries.
+fn take_frame(stage: &mut PowerStage, f: &ActuatorFrame, fresh: &mut [bool]) {
+    for j in 0..fresh.len().min(MAX_JOINTS) {
+        if f.valid_mask & (1 << j) != 0 {
+            stage.take(j, f.tau_m[j], f.brake_mask & (1 << j) != 0, fresh);
         }
-    }
-
-    /// Takes a node's frame: fresh commands and brakes of the joints it carries.
-    #[allow(clippy::needless_range_loop)] // one index over five per-joint arrays
-    fn take(&mut self, f: &ActuatorFrame, fresh: &mut [bool]) {
-        for j in 0..self.commands.len().min(MAX_JOINTS) {
-            if f.valid_mask & (1 << j) != 0 {
-                self.commands[j] = MotorCommand { tau_m: f.tau_m[j] };
-                self.enabled[j] = f.brake_mask & (1 << j) == 0;
-                if !self.brakes_on {
-                    self.brakes[j] = !self.enabled[j];
-                }
-                fresh[j] = true;
-            }
-        }
-    }
-
-    /// Ends a tick: joints without a fresh command count towards the watchdog.
-    #[allow(clippy::needless_range_loop)] // one index over five per-joint arrays
-    fn end_tick(&mut self, k: u64, fresh: &[bool]) -> u32 {
-        if self.brakes_on && fresh.iter().zip(&self.enabled).all(|(f, e)| *f && *e) {
-            self.brakes_on = false;
-            self.brakes.iter_mut().for_each(|b| *b = false);
-        }
-        let mut missing = 0u32;
-        for j in 0..self.commands.len() {
-            if fresh[j] {
-                self.silent[j] = 0;
-            } else {
-                self.silent[j] = self.silent[j].saturating_add(1);
-                self.missing[j] += 1;
-                missing |= 1 << j;
-                if self.silent[j] >= self.timeout {
-                    self.commands[j] = MotorCommand::default();
-                    self.brakes[j] = true;
-                    self.cut[j].get_or_insert(k);
-                }
-            }
-        }
-        missing
     }
 }
 
@@ -276,7 +214,7 @@ pub fn serve(cfg: &ServeConfig, stop: &AtomicBool) -> Result<ServeReport, String
     let wake = common.listener(&run, Service::PlantWake)?;
 
     let mut stage = PowerStage::new(n, cfg.brakes_engaged, cfg.power_stage_timeout_ticks);
-    plant.set_brakes_from(&stage.brakes).map_err(|e| e.to_string())?;
+    plant.set_brakes_from(stage.brakes()).map_err(|e| e.to_string())?;
     let mut faults = Faults {
         specs: cfg.sensor_faults.clone(),
         stuck: vec![None; cfg.sensor_faults.len()],
@@ -302,8 +240,8 @@ pub fn serve(cfg: &ServeConfig, stop: &AtomicBool) -> Result<ServeReport, String
         ticks: k,
         t_end: t,
         message,
-        missing_commands: stage.missing.clone(),
-        power_stage_cut_tick: stage.cut.clone(),
+        missing_commands: stage.missing().to_vec(),
+        power_stage_cut_tick: stage.cut().to_vec(),
         late_commands: late,
         lateness: lateness.clone(),
         warnings: warnings.clone(),
@@ -351,7 +289,7 @@ pub fn serve(cfg: &ServeConfig, stop: &AtomicBool) -> Result<ServeReport, String
                     if f.tick + 1 < k {
                         late_commands += 1;
                     }
-                    stage.take(&f, &mut fresh);
+                    take_frame(&mut stage, &f, &mut fresh);
                 }
                 missing_now = stage.end_tick(k - 1, &fresh);
                 if let Err(e) = step(&mut *plant, &stage) {
@@ -380,7 +318,7 @@ pub fn serve(cfg: &ServeConfig, stop: &AtomicBool) -> Result<ServeReport, String
             )?;
             if (k.is_multiple_of(every) || k == cfg.ticks) && plant.snapshot_into(&mut snap).is_ok() {
                 let flags = if k == cfg.ticks { telemetry_flags::END } else { 0 };
-                send(&telem, telemetry(k, &snap, &stage.brakes, missing_now, flags))?;
+                send(&telem, telemetry(k, &snap, stage.brakes(), missing_now, flags))?;
             }
             lateness.record(ideal, started, monotonic_ns(), period_ns);
             if k == cfg.ticks {
@@ -448,7 +386,7 @@ pub fn serve(cfg: &ServeConfig, stop: &AtomicBool) -> Result<ServeReport, String
             if plant.snapshot_into(&mut snap).is_ok() {
                 send(
                     &telem,
-                    telemetry(k, &snap, &stage.brakes, missing_now, telemetry_flags::END),
+                    telemetry(k, &snap, stage.brakes(), missing_now, telemetry_flags::END),
                 )?;
             }
             lateness.finish();
@@ -471,7 +409,7 @@ pub fn serve(cfg: &ServeConfig, stop: &AtomicBool) -> Result<ServeReport, String
                     && f.tick == k
                 {
                     answered[s] = Some(k);
-                    stage.take(&f, &mut fresh);
+                    take_frame(&mut stage, &f, &mut fresh);
                 }
             }
             let c = common.control();
@@ -504,10 +442,10 @@ pub fn serve(cfg: &ServeConfig, stop: &AtomicBool) -> Result<ServeReport, String
         }
         // Telemetry of t_k with the brakes as they were at t_k (the world records before it
         // releases them), the commands of this tick.
-        let brakes_before = stage.brakes.clone();
+        let brakes_before = stage.brakes().to_vec();
         missing_now = stage.end_tick(k, &fresh);
-        if k.is_multiple_of(every) && plant.set_brakes_from(&stage.brakes).is_ok() {
-            let _ = plant.set_commands_from(&stage.commands);
+        if k.is_multiple_of(every) && plant.set_brakes_from(stage.brakes()).is_ok() {
+            let _ = plant.set_commands_from(stage.commands());
             if plant.snapshot_into(&mut snap).is_ok() {
                 send(&telem, telemetry(k, &snap, &brakes_before, missing_now, 0))?;
             }
@@ -583,8 +521,8 @@ fn make_plant(cfg: &ServeConfig, pc: crate::plant::PlantConfig) -> Result<Box<dy
 
 /// Brakes and commands into the plant, then one period.
 fn step(plant: &mut dyn DynPlant, stage: &PowerStage) -> Result<(), String> {
-    plant.set_brakes_from(&stage.brakes).map_err(|e| e.to_string())?;
-    plant.set_commands_from(&stage.commands).map_err(|e| e.to_string())?;
+    plant.set_brakes_from(stage.brakes()).map_err(|e| e.to_string())?;
+    plant.set_commands_from(stage.commands()).map_err(|e| e.to_string())?;
     plant.step().map_err(|e| e.to_string())
 }
 

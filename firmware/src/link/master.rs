@@ -68,7 +68,21 @@ pub fn encode_output<const N: usize>(
     cycle: u16,
     out: &CartesianOutput<N>,
 ) -> wire::joint::CommandFrames {
-    tx.encode(cycle, &commands_to_wire(&commands_of_output(cycle, out)))
+    encode_output_with(tx, cycle, out, ControlWord::empty())
+}
+
+/// [`encode_output`] with the bits `extra` (e.g. `QUICK_STOP`) set in every joint's control word.
+pub fn encode_output_with<const N: usize>(
+    tx: &mut wire::CommandTx,
+    cycle: u16,
+    out: &CartesianOutput<N>,
+    extra: ControlWord,
+) -> wire::joint::CommandFrames {
+    let mut cmds = commands_of_output(cycle, out);
+    for c in &mut cmds {
+        c.control |= extra;
+    }
+    tx.encode(cycle, &commands_to_wire(&cmds))
 }
 
 /// The Cartesian task's feedback from a received wire state.

@@ -1,6 +1,7 @@
-//! The fieldbus link of the tiers: every conversion between the firmware's types and the wire
-//! messages of `shared_model::wire`, in one place, so the boards, the HIL nodes and the
-//! in-process world put the same numbers on the bus (the wire quantises: 1 µrad, 0.01 N m, …).
+//! The fieldbus link of the tiers, the building blocks of `crate::node`: every conversion between
+//! the firmware's types and the wire messages of `shared_model::wire` (the wire quantises: 1 µrad,
+//! 0.01 N m, …), the joint's phase lock and SYNC watch, the parameter server. The nodes use them;
+//! nothing else needs to.
 //!
 //! * [`joint`] (joint side): wire command → [`JointCommand`] ([`command_from_wire`]: NaN
 //!   impedance fields become 0 for the modes that do not read them), [`JointStateReport`] → wire
@@ -9,8 +10,6 @@
 //!   frames ([`encode_output`], through the master's `CommandTx`), wire state →
 //!   [`JointFeedback`] ([`feedback_of`]), and the [`StateTable`] that ages the joints' states
 //!   ([`MISSING_FEEDBACK`] when too old).
-//! * [`loopback`]: the codec without a bus ([`CommandLoopback`], [`through_wire_reports`]), for
-//!   the in-process world.
 //! * [`phase_lock`]: the joint's bounded PLL that locks its 3 kHz tick to the 1 ms SYNC.
 //! * [`sync_watch`]: the joint's SYNC-loss detector (`SYNC_LOST` after the SYNC timeout).
 //! * [`params`]: the joint's side of the parameter service (read in every state, write with
@@ -25,7 +24,6 @@
 //! [`JointFeedback`]: crate::cartesian::JointFeedback
 
 pub mod joint;
-pub mod loopback;
 pub mod master;
 pub mod params;
 pub mod phase_lock;
@@ -35,10 +33,9 @@ pub use joint::{
     command_from_wire, emergency_frame, fault_latched, heartbeat_frame, state_frame, state_frame_with, state_of,
     sync_lost_frame,
 };
-pub use loopback::{CommandLoopback, through_wire_reports};
 pub use master::{
     MISSING_FEEDBACK, StateTable, command_of_setpoint, command_to_wire, commands_of_output, commands_to_wire,
-    encode_output, feedback_of, node_of,
+    encode_output, encode_output_with, feedback_of, node_of,
 };
 pub use phase_lock::{LockStatus, PhaseLock, PhaseLockConfig, PhaseLockError, SyncSample, TickPlan};
 pub use sync_watch::{SyncEdge, SyncWatch};

@@ -63,7 +63,8 @@ pub fn run_master(iface: &str, first: u16, cycles: u16, timeout: Duration) -> Re
             }
             let Some(rx) = t.recv_timeout(left)? else { continue };
             received += 1;
-            let msg = v.accept(rx.timestamp_us, rx.frame.id, rx.frame.payload());
+            let Some(f) = rx.frame.protocol() else { continue };
+            let msg = v.accept(rx.timestamp_us, f.id, f.payload());
             match msg {
                 Ok(Message::State { node, state }) => {
                     let got = JointState::from_frame(&state);
@@ -114,9 +115,10 @@ pub fn run_joints(iface: &str, cycles: u16, timeout: Duration, ready: impl FnOnc
         }
         let Some(rx) = t.recv_timeout(left)? else { continue };
         received += 1;
+        let Some(f) = rx.frame.protocol() else { continue };
         let msg = v
-            .accept(rx.timestamp_us, rx.frame.id, rx.frame.payload())
-            .map_err(|e| anyhow::anyhow!("refused frame {:03X}: {e:?}", rx.frame.id))?;
+            .accept(rx.timestamp_us, f.id, f.payload())
+            .map_err(|e| anyhow::anyhow!("refused frame {:03X}: {e:?}", f.id))?;
         if let Message::Sync(s) = msg {
             let replies: Vec<_> = (1..=demo::JOINTS)
                 .map(|j| {

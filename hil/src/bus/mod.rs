@@ -4,15 +4,23 @@
 //! * [`FdTransport`]: the one small trait: send and receive CAN FD frames, non-blocking, with
 //!   receive timestamps.
 //! * [`socketcan::SocketCanTransport`]: SocketCAN FD on any interface (vcan0, can0).
-//! * [`mem::MemBus`]: an in-memory bus for unit tests, with hooks to drop, delay, corrupt and
-//!   reorder frames.
+//! * [`model`]: the CAN FD bus model (bit times, arbitration by identifier, the controllers'
+//!   retransmission setting, error counters, bus-off), used by [`mem::MemBus`] and by the
+//!   in-process world.
+//! * [`mem::MemBus`]: an in-memory bus for tests on the model, with hooks to drop, delay, corrupt
+//!   and reorder frames.
+//! * [`frame::BusFrame`]: any frame an interface delivers (FD, classic, remote, error, 11 or 29
+//!   bits); the nodes decide what to refuse.
 //! * [`monitor`]: decoding frames into one line of text (`hil bus monitor`).
 //! * [`dbc`], [`report`]: the DBC file and the bus-load and layout tables of `docs/protocol.md`.
 
 pub mod cycle;
 pub mod dbc;
 pub mod demo;
+pub mod faults;
+pub mod frame;
 pub mod mem;
+pub mod model;
 pub mod monitor;
 pub mod param;
 pub mod report;
@@ -20,16 +28,16 @@ pub mod socketcan;
 
 pub use shared_model::wire::Frame;
 
-/// A received frame and when it arrived.
+pub use frame::BusFrame;
+
+/// A received frame (any kind: FD or classic data, remote, error) and when it arrived.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct RxFrame {
     /// The frame.
-    pub frame: Frame,
-    /// Arrival time, µs: since the UNIX epoch (SocketCAN, kernel timestamp) or on the bus's
-    /// virtual clock ([`mem::MemBus`]).
+    pub frame: BusFrame,
+    /// Arrival time, µs: since the UNIX epoch (SocketCAN, kernel timestamp) or its start of frame
+    /// on the bus's virtual clock ([`mem::MemBus`]).
     pub timestamp_us: u64,
-    /// Whether it came as a CAN FD frame (false: classic CAN).
-    pub fd: bool,
 }
 
 /// Why a transport could not send or receive.
@@ -58,6 +66,7 @@ pub trait FdTransport {
     /// Returns [`TransportError::WouldBlock`] instead of waiting when the queue is full.
     fn send(&mut self, frame: &Frame) -> Result<(), TransportError>;
 
-    /// The next received frame, or `None` if none is waiting. Never blocks.
+    /// The next received frame of any kind (a remote, extended, classic or error frame is
+    /// delivered too, for the receiver to refuse), or `None` if none is waiting. Never blocks.
     fn try_recv(&mut self) -> Result<Option<RxFrame>, TransportError>;
 }

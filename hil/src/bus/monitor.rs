@@ -3,7 +3,7 @@
 
 use std::fmt::Write as _;
 
-use shared_model::wire::busload::{BitRates, frame_bits_exact};
+use shared_model::wire::busload::BitRates;
 use shared_model::wire::id::{JOINTS_PER_COMMAND_FRAME, JOINTS_PER_GAINS_FRAME};
 use shared_model::wire::{JointState, Message, Mode, Rejection, Validator};
 
@@ -116,24 +116,44 @@ pub fn describe(msg: &Message) -> String {
 
 /// One monitor line: time since `t0_us`, id, length, data, and the decoded message (or the
 /// refusal, with the offending value).
+/// Frames that are not the protocol's (remote, extended, classic, error) are shown as what they
+/// are, with the reason every node refuses them.
 pub fn line(validator: &mut Validator, t0_us: u64, rx: &RxFrame, raw: bool) -> String {
     let f = &rx.frame;
     let t = rx.timestamp_us.saturating_sub(t0_us) as f64 / 1e6;
-    let kind = if rx.fd { "" } else { " classic" };
-    let decoded = match validator.accept(rx.timestamp_us, f.id, f.payload()) {
-        Ok(m) => describe(&m),
-        Err(Rejection::Wire(e)) => format!("REJECTED {e}"),
-        Err(Rejection::Stale { cycle, last, .. }) => format!("REJECTED stale cycle {cycle} (last {last})"),
+    let decoded = match f.protocol() {
+        Some(p) => match validator.accept(rx.timestamp_us, p.id, p.payload()) {
+            Ok(m) => describe(&m),
+            Err(Rejection::Wire(e)) => format!("REJECTED {e}"),
+            Err(Rejection::Stale { cycle, last, .. }) => format!("REJECTED stale cycle {cycle} (last {last})"),
+        },
+        None => format!("REFUSED {}", foreign_reason(f)),
+    };
+    let kind = match f.kind() {
+        "FD" => String::new(),
+        k => format!(" {k}"),
+    };
+    let id = if f.extended {
+        format!("{:08X}", f.id)
+    } else {
+        format!("{:03X}", f.id)
     };
     if raw {
-        format!(
-            "{t:12.6} {:03X} [{:2}]{kind} {}  {decoded}",
-            f.id,
-            f.len,
-            hex(f.payload())
-        )
+        format!("{t:12.6} {id} [{:2}]{kind} {}  {decoded}", f.len, hex(f.payload()))
     } else {
-        format!("{t:12.6} {:03X} [{:2}]{kind}  {decoded}", f.id, f.len)
+        format!("{t:12.6} {id} [{:2}]{kind}  {decoded}", f.len)
+    }
+}
+
+/// Why no node of the protocol acts on a frame that is not a CAN FD frame with an 11-bit id.
+pub fn foreign_reason(f: &super::BusFrame) -> &'static str {
+    use firmware::node::FrameFormat;
+    match (f.format, f.extended) {
+        (FrameFormat::Remote, _) => "remote (RTR) frame: the protocol has none",
+        (FrameFormat::Error, _) => "error frame",
+        (_, true) => "29-bit identifier: the protocol uses 11-bit ones",
+        (FrameFormat::Classic, false) => "classic CAN frame: the protocol needs CAN FD",
+        (FrameFormat::Fd { .. }, false) => "not a CAN FD length",
     }
 }
 
@@ -150,9 +170,7 @@ impl Stats {
     /// Adds a frame.
     pub fn add(&mut self, rx: &RxFrame, rates: BitRates) {
         self.frames += 1;
-        if let Some(bits) = frame_bits_exact(rx.frame.id, rx.frame.payload(), rx.fd) {
-            self.busy_ps += bits.duration_ps(rates);
-        }
+        self.busy_ps += super::model::frame_time_ps(&rx.frame, rates, super::model::Stuffing::Exact);
     }
 
     /// The bus load over `window_us` (at the given bit rates; a vcan has no bit rate, so this is

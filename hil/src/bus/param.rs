@@ -66,7 +66,9 @@ pub fn request(
     while Instant::now() < deadline {
         match bus.try_recv()? {
             Some(rx) => {
-                if let Some(resp) = response_in(node, req, rx.frame.id, rx.frame.payload()) {
+                if let Some(f) = rx.frame.protocol()
+                    && let Some(resp) = response_in(node, req, f.id, f.payload())
+                {
                     return Ok(resp);
                 }
             }

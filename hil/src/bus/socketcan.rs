@@ -8,12 +8,16 @@ use std::io;
 use std::os::fd::AsFd;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
-use embedded_can::StandardId;
+use embedded_can::{ExtendedId, Id, StandardId};
+use firmware::node::FrameFormat;
 use nix::poll::{PollFd, PollFlags, PollTimeout, poll};
 use socketcan::id::FdFlags;
-use socketcan::{CanAnyFrame, CanFdFrame, CanFdSocket, EmbeddedFrame, Frame as _, Socket, SocketOptions};
+use socketcan::{
+    CanAnyFrame, CanDataFrame, CanFdFrame, CanFdSocket, CanRemoteFrame, EmbeddedFrame, Frame as _, Socket,
+    SocketOptions,
+};
 
-use super::{FdTransport, Frame, RxFrame, TransportError};
+use super::{BusFrame, FdTransport, Frame, RxFrame, TransportError};
 
 /// A CAN FD raw socket bound to one interface, non-blocking, with kernel receive timestamps.
 pub struct SocketCanTransport {
@@ -126,17 +130,57 @@ impl FdTransport for SocketCanTransport {
                 });
             }
         };
-        let (raw_id, data, fd) = match &any {
-            CanAnyFrame::Fd(f) if !f.is_extended() => (f.raw_id(), f.data(), true),
-            CanAnyFrame::Normal(f) if !f.is_extended() => (f.raw_id(), f.data(), false),
-            other => return Err(TransportError::NotData(format!("{other:?}"))),
+        // Every kind of frame is delivered: the node refuses what the protocol has no use for.
+        let frame = match &any {
+            CanAnyFrame::Fd(f) => BusFrame::raw(
+                f.raw_id(),
+                f.is_extended(),
+                FrameFormat::Fd { brs: f.is_brs() },
+                f.data(),
+            ),
+            CanAnyFrame::Normal(f) => BusFrame::raw(f.raw_id(), f.is_extended(), FrameFormat::Classic, f.data()),
+            CanAnyFrame::Remote(f) => BusFrame::raw(f.raw_id(), f.is_extended(), FrameFormat::Remote, &[]),
+            CanAnyFrame::Error(f) => BusFrame::raw(f.raw_id(), false, FrameFormat::Error, &[]),
         };
-        let id = u16::try_from(raw_id).unwrap_or(u16::MAX);
-        let frame = Frame::new(id, data).ok_or_else(|| TransportError::NotData(format!("id 0x{raw_id:X}")))?;
         Ok(Some(RxFrame {
             frame,
             timestamp_us: micros_since_epoch(ts),
-            fd,
         }))
+    }
+}
+
+impl SocketCanTransport {
+    /// Sends any data or remote frame (FD or classic, 11- or 29-bit identifier): for tools that
+    /// inject foreign traffic (`hil bus inject`). An error frame cannot be sent.
+    pub fn send_raw(&mut self, f: &BusFrame) -> Result<(), TransportError> {
+        let id: Id = if f.extended {
+            ExtendedId::new(f.id)
+                .map(Id::Extended)
+                .ok_or_else(|| TransportError::NotData(format!("extended id 0x{:X}", f.id)))?
+        } else {
+            u16::try_from(f.id)
+                .ok()
+                .and_then(StandardId::new)
+                .map(Id::Standard)
+                .ok_or_else(|| TransportError::NotData(format!("id 0x{:X}", f.id)))?
+        };
+        let bad = |what: &str| TransportError::NotData(format!("{what} {:?}", f.format));
+        let any: CanAnyFrame = match f.format {
+            FrameFormat::Fd { brs } => {
+                let flags = if brs { FdFlags::BRS | FdFlags::FDF } else { FdFlags::FDF };
+                CanAnyFrame::Fd(CanFdFrame::with_flags(id, f.payload(), flags).ok_or_else(|| bad("FD frame"))?)
+            }
+            FrameFormat::Classic => {
+                CanAnyFrame::Normal(CanDataFrame::new(id, f.payload()).ok_or_else(|| bad("classic frame"))?)
+            }
+            FrameFormat::Remote => {
+                CanAnyFrame::Remote(CanRemoteFrame::new_remote(id, 0).ok_or_else(|| bad("remote frame"))?)
+            }
+            FrameFormat::Error => return Err(bad("cannot send an error frame:")),
+        };
+        self.sock.write_frame(&any).map_err(|e| TransportError::Io {
+            context: format!("send on {}", self.iface),
+            source: e,
+        })
     }
 }

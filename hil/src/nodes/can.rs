@@ -3,6 +3,7 @@
 
 use std::time::{Duration, Instant};
 
+use firmware::node::FrameFormat;
 use host_sim::ipc::names::event;
 use host_sim::ipc::ports::{Ipc, Pub, Sub, err, pubsub};
 use host_sim::ipc::{RunIpc, Service};
@@ -14,24 +15,55 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 use shared_model::wire::Frame;
 
 use super::spec::{BusFaults, CanSpec};
+use crate::bus::faults::{Slot, slot_of};
 use crate::bus::socketcan::SocketCanTransport;
-use crate::bus::{FdTransport, TransportError};
+use crate::bus::{BusFrame, FdTransport, TransportError};
 
 /// One frame on the shared-memory bus.
 #[derive(Debug, Clone, Copy, ZeroCopySend)]
 #[repr(C)]
-#[type_name("hil::nodes::BusFrame")]
-pub struct BusFrame {
+#[type_name("hil::nodes::ShmFrame")]
+pub struct ShmFrame {
     /// Sender (process index).
     pub from: u32,
-    /// 11-bit identifier.
+    /// Identifier (11 or 29 bits).
     pub id: u32,
-    /// Data length (a CAN FD length).
+    /// Data length.
     pub len: u32,
-    /// Padding.
-    pub reserved: u32,
+    /// Kind: bit 0 a 29-bit identifier; bits 1..=2 the format (0 FD with BRS, 1 FD without, 2
+    /// classic, 3 remote).
+    pub flags: u32,
     /// Data.
     pub data: [u8; 64],
+}
+
+impl ShmFrame {
+    fn of(from: u32, f: &BusFrame) -> Self {
+        let format = match f.format {
+            FrameFormat::Fd { brs: true } => 0,
+            FrameFormat::Fd { brs: false } => 1,
+            FrameFormat::Classic => 2,
+            FrameFormat::Remote | FrameFormat::Error => 3,
+        };
+        Self {
+            from,
+            id: f.id,
+            len: u32::from(f.len),
+            flags: u32::from(f.extended) | (format << 1),
+            data: f.data,
+        }
+    }
+
+    fn frame(&self) -> BusFrame {
+        let format = match (self.flags >> 1) & 3 {
+            0 => FrameFormat::Fd { brs: true },
+            1 => FrameFormat::Fd { brs: false },
+            2 => FrameFormat::Classic,
+            _ => FrameFormat::Remote,
+        };
+        let len = usize::try_from(self.len).unwrap_or(0).min(64);
+        BusFrame::raw(self.id, self.flags & 1 != 0, format, &self.data[..len])
+    }
 }
 
 /// Which frames a port takes: the master's (a joint node), the joints' (the master), or all (a
@@ -77,12 +109,12 @@ impl Listen {
 }
 
 struct Direction {
-    publisher: Pub<BusFrame>,
+    publisher: Pub<ShmFrame>,
     notifier: Notifier<Ipc>,
 }
 
 struct Inbox {
-    subscriber: Sub<BusFrame>,
+    subscriber: Sub<ShmFrame>,
     listener: Listener<Ipc>,
 }
 
@@ -100,7 +132,7 @@ impl ShmBus {
     /// Opens the run's bus for process `me` on `node`, taking the frames `listen` selects.
     pub fn open(node: &Node<Ipc>, run: &RunIpc, me: u32, listen: Listen) -> Result<Self, String> {
         let dir = |svc: Service, wake: Service| -> Result<(Direction, Inbox), String> {
-            let ps = pubsub::<BusFrame>(node, run, svc)?;
+            let ps = pubsub::<ShmFrame>(node, run, svc)?;
             let ev = host_sim::ipc::ports::event(node, run, wake)?;
             Ok((
                 Direction {
@@ -167,13 +199,22 @@ impl CanPort {
         }
     }
 
-    /// Sends one frame, retrying a full queue for up to 50 ms.
+    /// Sends one protocol frame, retrying a full queue for up to 50 ms.
     pub fn send(&mut self, f: &Frame) -> Result<(), TransportError> {
+        self.send_any(&BusFrame::fd(f))
+    }
+
+    /// Sends any frame (a tool injecting foreign traffic; the nodes send protocol frames).
+    pub fn send_any(&mut self, f: &BusFrame) -> Result<(), TransportError> {
         match self {
             CanPort::Socket(s) => {
                 let deadline = Instant::now() + Duration::from_millis(50);
                 loop {
-                    match s.send(f) {
+                    let sent = match f.protocol() {
+                        Some(p) => s.send(&p),
+                        None => s.send_raw(f),
+                    };
+                    match sent {
                         Err(TransportError::WouldBlock) if Instant::now() < deadline => {
                             std::thread::sleep(Duration::from_micros(50));
                         }
@@ -185,14 +226,8 @@ impl CanPort {
                 if b.down {
                     return Err(down_error());
                 }
-                let bf = BusFrame {
-                    from: b.me,
-                    id: u32::from(f.id),
-                    len: u32::from(f.len),
-                    reserved: 0,
-                    data: f.data,
-                };
-                let tx = if shared_model::wire::MessageId::raw_from_master(f.id) {
+                let bf = ShmFrame::of(b.me, f);
+                let tx = if crate::bus::faults::is_master_frame(f.id) {
                     &b.down_tx
                 } else {
                     &b.up_tx
@@ -207,8 +242,8 @@ impl CanPort {
         }
     }
 
-    /// The next frame, waiting at most `timeout` (zero: do not wait).
-    pub fn recv(&mut self, timeout: Duration) -> Result<Option<Frame>, TransportError> {
+    /// The next frame of any kind, waiting at most `timeout` (zero: do not wait).
+    pub fn recv(&mut self, timeout: Duration) -> Result<Option<BusFrame>, TransportError> {
         match self {
             CanPort::Socket(s) => {
                 if timeout.is_zero() {
@@ -226,10 +261,7 @@ impl CanPort {
                     for inbox in &b.inboxes {
                         while let Ok(Some(s)) = inbox.subscriber.receive() {
                             if s.from != b.me {
-                                let len = usize::try_from(s.len).unwrap_or(0).min(64);
-                                if let Some(f) = Frame::new(s.id as u16, &s.data[..len]) {
-                                    return Ok(Some(f));
-                                }
+                                return Ok(Some(s.frame()));
                             }
                         }
                     }
@@ -275,7 +307,7 @@ pub struct RxFaults {
     cfg: BusFaults,
     receiver: u64,
     streams: Vec<(u16, Xoshiro256PlusPlus)>,
-    delayed: Vec<(u64, Frame)>,
+    delayed: Vec<(u64, BusFrame)>,
     /// What happened so far.
     pub counts: FaultCounts,
 }
@@ -310,13 +342,28 @@ impl RxFaults {
 
     /// Passes a received frame through the layer at receiver time `now_us` (sim time `t_s`):
     /// `Some` to handle it now, `None` if it was lost or is held back.
-    pub fn filter(&mut self, now_us: u64, t_s: f64, f: Frame) -> Option<Frame> {
+    pub fn filter(&mut self, now_us: u64, t_s: f64, f: BusFrame) -> Option<BusFrame> {
+        self.filter_tagged(now_us, t_s, f).0
+    }
+
+    /// [`Self::filter`], also saying which lockstep slot the layer took (dropped, corrupted or
+    /// held back) from the receiver: a lockstep driver that waits for SYNC or for the states of
+    /// a cycle counts that slot as arrived, as the frame was on the wire (the layer models
+    /// what happens to it after).
+    pub fn filter_tagged(&mut self, now_us: u64, t_s: f64, f: BusFrame) -> (Option<BusFrame>, Option<Slot>) {
+        let slot = slot_of(f.id);
+        let out = self.apply(now_us, t_s, f);
+        let touched = out.as_ref().is_none_or(|g| g.data != f.data);
+        (out, touched.then_some(slot))
+    }
+
+    fn apply(&mut self, now_us: u64, t_s: f64, f: BusFrame) -> Option<BusFrame> {
         let c = self.cfg.clone();
         if !c.any() || t_s < c.from_s || t_s >= c.to_s {
             self.counts.passed += 1;
             return Some(f);
         }
-        let r = self.stream(f.id);
+        let r = self.stream(f.id as u16);
         let (u_drop, u_corrupt, u_delay, u_byte, u_bit) =
             (uniform(r), uniform(r), uniform(r), r.next_u64(), r.next_u64());
         if u_drop < c.drop_rate {
@@ -339,7 +386,7 @@ impl RxFaults {
     }
 
     /// The held-back frames due at `now_us`, in the order they were held.
-    pub fn due(&mut self, now_us: u64) -> Vec<Frame> {
+    pub fn due(&mut self, now_us: u64) -> Vec<BusFrame> {
         let (due, keep): (Vec<_>, Vec<_>) = self.delayed.drain(..).partition(|(t, _)| *t <= now_us);
         self.delayed = keep;
         due.into_iter().map(|(_, f)| f).collect()

@@ -1,35 +1,30 @@
-//! The Cartesian node process: `firmware::cartesian::CartesianTask` (1 kHz) on the host, bus
-//! master. It runs the scenario's timeline (first command and enable, timed commands) exactly as
-//! the in-process run does, sends SYNC and the joint commands over CAN FD and reads the joints'
-//! state replies.
+//! The Cartesian node process: `firmware::node::MasterNode` (the 1 kHz Cartesian task, bus
+//! master) on the host, driven as the central board drives it: frames in (`handle_frame`), the
+//! task (`handle_task`), the cycle start (`handle_cycle_start`, SYNC), frames out
+//! (`poll_transmit`). It runs the scenario's timeline (`hil::sim::timeline`: first command and
+//! enable, timed commands) exactly as the in-process run does. This file only moves bytes: it
+//! never builds, parses or acts on a frame.
 //!
 //! ```text
 //!  lockstep, cycle n (before joint tick 3n):
 //!    n > 0: wait for the plant's sample of tick 3n − 1 (phase 2: the task's slot in the cycle)
-//!           read frames until STATE(n) of every live joint (sent after the phase-0 tick 3n − 3)
+//!           hand frames to the node until STATE(n) of every live joint is in (the node says)
 //!           → timeline (command, enable), status for the recorder
-//!    tick(feedback) → command frames (cycle n + 1), then SYNC(n + 1)
-//!  real time: the same at 1 kHz of CLOCK_MONOTONIC; between two ticks the node reads the bus and
-//!  stamps each STATE(c) on arrival (SYNC(c) sent → STATE(c) received: `sync_to_state_us`).
+//!    handle_task → COMMAND(n + 1), handle_cycle_start → SYNC(n + 1), onto the bus
+//!  real time: the same at 1 kHz of CLOCK_MONOTONIC; between two ticks the process hands the
+//!  node every frame on arrival and times SYNC(c) sent → STATE(c) received (`sync_to_state_us`).
 //! ```
 //!
-//! On the bus the task runs once the cycle's states are in (`docs/protocol.md`, "One cycle": at
-//! worst 640 µs after SYNC, the task then starts at 700 µs), i.e. during the joints' phase-2
-//! tick. The lockstep reproduces that slot: the task of cycle n waits for the plant's sample of
-//! tick 3n − 1, so a fault barrier at that tick (a kill, the interface going down) finds the node
-//! before its task, as it would on the bus. In lockstep a joint reads the master's frames only at
-//! its phase-0 tick (`until_sync`), so a SYNC sent during phase 2 waits for it.
-//!
 //! A joint whose state is older than `max_missed_states` cycles counts as missing: its feedback
-//! is NaN and the task holds the arm (its BadFeedback reaction).
+//! is NaN and the task holds the arm (its BadFeedback reaction); a hold that lasts becomes a
+//! controlled stop with the brakes on (`MasterNode`).
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use firmware::cartesian::validation::Active;
-use firmware::cartesian::{CartesianTask, JointFeedback, NodeState, Reject, StiffnessFrame, TaskState};
-use firmware::joint::JointStateReport;
-use firmware::link::{MISSING_FEEDBACK, encode_output, feedback_of, through_wire_reports};
+use firmware::cartesian::{CartesianTask, StiffnessFrame, TaskState};
+use firmware::node::{self, MasterNode, Received};
 use host_sim::ipc::SensorFrame;
 use host_sim::ipc::clock::{Lateness, monotonic_ns, sleep_until, try_realtime};
 use host_sim::ipc::payload::control_flags;
@@ -39,16 +34,16 @@ use host_sim::ipc::ports::{Sub, wait_events};
 use host_sim::ipc::{MAX_JOINTS, Pacing, RunIpc, Service};
 use iceoryx2::prelude::*;
 use serde::{Deserialize, Serialize};
-use shared_model::wire::{self, CommandTx, Message, MessageId, Sync, Validator, decode};
 
 use super::can::{CanPort, FaultCounts, RxFaults};
+use super::joint::RefusedFrames;
 use super::spec::{NodeSpec, Role};
 use super::status::{CartesianStatus, encode_state};
-use crate::bus::TransportError;
+use crate::bus::{BusFrame, TransportError};
 use crate::scenario::Scenario;
-use crate::sim::build::{apply, build};
+use crate::sim::build::build;
 use crate::sim::run::CommandOutcome;
-use crate::sim::world::World;
+use crate::sim::timeline::Timeline;
 
 /// The Cartesian node's end-of-run report.
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
@@ -90,6 +85,14 @@ pub struct CartesianReport {
     pub sync_to_state_us: (f64, f64, u64),
     /// Gains frames sent (instead of a command frame).
     pub gains_frames: u32,
+    /// Refusals before the codec: remote, extended, classic, error frames.
+    pub refused_frames: RefusedFrames,
+    /// Frames the node could not queue (its transmit queue was full).
+    pub tx_overflow: u32,
+    /// Safety holds the master turned into a controlled stop (quick stop, then the brakes).
+    pub safety_stops: u32,
+    /// First cycle of that stop.
+    pub stop_cycle: Option<u64>,
     /// Real time: frames and bytes this node received (for the bus load).
     pub warnings: Vec<String>,
 }
@@ -156,7 +159,6 @@ fn status_of<const N: usize>(task: &CartesianTask<N>, n: u64, t: f64) -> Cartesi
 
 struct Bus {
     port: CanPort,
-    validator: Validator,
     faults: RxFaults,
     ok: bool,
     down: Option<(u64, String)>,
@@ -173,21 +175,30 @@ impl Bus {
         }
     }
 
-    fn send(&mut self, k: u64, f: &wire::Frame) {
-        if !self.ok {
-            return;
-        }
-        if let Err(e) = self.port.send(f) {
-            self.fail(k, &e);
+    /// Everything the node wants on the bus.
+    fn send_all<const N: usize>(&mut self, k: u64, m: &mut MasterNode<N>) {
+        while let Some(f) = m.poll_transmit() {
+            if self.ok
+                && let Err(e) = self.port.send(&f)
+            {
+                self.fail(k, &e);
+            }
         }
     }
+}
+
+/// Node time (ns) of cycle n's task in lockstep: the in-process world's clock (T = t + 1 ms), at
+/// the plant tick 3n − 1 the process waits for.
+fn lockstep_ns(n: u64) -> u64 {
+    1_000_000 + n * 1_000_000
 }
 
 #[allow(clippy::too_many_lines)]
 fn run_n<const N: usize>(spec: &NodeSpec, s: &Scenario, stop: &AtomicBool) -> Result<CartesianReport, String> {
     let (world, mut setup) = build::<N>(s).map_err(|e| e.to_string())?;
     let period = world.plant.period();
-    let World { mut task, ratio, .. } = world;
+    let ratio = world.ratio;
+    let mut master = world.master;
     let cycles = spec.ticks.div_ceil(ratio);
     let realtime = matches!(spec.pacing, Pacing::RealTime);
     let mut rep = CartesianReport {
@@ -216,7 +227,6 @@ fn run_n<const N: usize>(spec: &NodeSpec, s: &Scenario, stop: &AtomicBool) -> Re
     )?;
     let mut bus = Bus {
         port,
-        validator: Validator::default(),
         faults: RxFaults::new(spec.bus_faults.clone(), spec.process_index),
         ok: true,
         down: None,
@@ -236,7 +246,6 @@ fn run_n<const N: usize>(spec: &NodeSpec, s: &Scenario, stop: &AtomicBool) -> Re
         )
     };
     let plant_process = spec.index_of(&Role::Plant);
-    let mut tx = CommandTx::new();
     common.announce_ready(spec.process_index);
     let start_ns = common.wait_start(&wake, stop, Duration::from_secs(120))?.start_ns;
     // After the start the wake-up listener serves the plant clock only: the plant wakes it once
@@ -249,18 +258,14 @@ fn run_n<const N: usize>(spec: &NodeSpec, s: &Scenario, stop: &AtomicBool) -> Re
         events: Vec::new(),
     });
 
-    let mut fb: [JointFeedback; N] = through_wire_reports(&[JointStateReport::default(); N], 0);
-    let mut latest: [Option<(u64, wire::JointState)>; N] = [None; N];
-    let mut started = false;
-    let mut running = false;
-    let mut next_cmd = 0usize;
+    let mut timeline = Timeline::new();
     let stall = Duration::from_millis(spec.stall_timeout_ms.max(1));
     let period_ns = (period * 1e9).round() as u64 * ratio;
+    let cycle_s = period * ratio as f64;
     let mut lateness = Lateness::default();
-    let mut sync_sent: Vec<u64> = Vec::new();
+    let mut sync_sent: Vec<u64> = vec![0; 4096];
     let (mut lat_sum, mut lat_max, mut lat_n) = (0.0f64, 0.0f64, 0u64);
     let mut arrival_latency = 0.0f64;
-    let mut early: Vec<wire::Frame> = Vec::new();
     let mut end = "completed";
     let mut n: u64 = 0;
     while n < cycles {
@@ -274,7 +279,7 @@ fn run_n<const N: usize>(spec: &NodeSpec, s: &Scenario, stop: &AtomicBool) -> Re
         let down = common.control().flags & control_flags::BUS_DOWN != 0;
         bus.port.set_down(down);
         if realtime {
-            // Until the tick: read the bus, stamping each state's arrival.
+            // Until the tick: every frame to the node on arrival, timing SYNC(c) → STATE(c).
             loop {
                 let now = monotonic_ns();
                 if now >= ideal || !bus.ok {
@@ -282,21 +287,22 @@ fn run_n<const N: usize>(spec: &NodeSpec, s: &Scenario, stop: &AtomicBool) -> Re
                 }
                 match bus.port.recv(Duration::from_nanos(ideal - now)) {
                     Ok(Some(f)) => {
-                        if let Ok(Message::State { state, .. }) = decode(f.id, f.payload())
-                            && let Some(sent) = sync_sent.get(usize::from(state.cycle) % 4096)
+                        let at = node::Instant::from_nanos(monotonic_ns());
+                        if let Some(Received::State { cycle, .. }) =
+                            deliver(&mut bus, &mut master, &mut rep, at, t, f, &mut 0)
+                            && let Some(sent) = sync_sent.get(usize::from(cycle) % 4096)
                             && *sent > 0
                         {
-                            let us = monotonic_ns().saturating_sub(*sent) as f64 / 1e3;
+                            let us = at.as_nanos().saturating_sub(*sent) as f64 / 1e3;
                             lat_sum += us;
                             lat_n += 1;
                             lat_max = lat_max.max(us);
                             arrival_latency = arrival_latency.max(us);
                         }
-                        early.push(f);
                     }
                     Ok(None) => {}
                     Err(e) => {
-                        bus.fail(n * ratio, &e);
+                        bus.fail(k, &e);
                         break;
                     }
                 }
@@ -309,32 +315,26 @@ fn run_n<const N: usize>(spec: &NodeSpec, s: &Scenario, stop: &AtomicBool) -> Re
             pc.wait_for(&mut common, n * ratio - 1, plant_process, stop, stall)?;
         }
         let tick_start = monotonic_ns();
-        let now_us = if realtime {
-            tick_start / 1000
+        let now = if realtime {
+            node::Instant::from_nanos(tick_start)
         } else {
-            (t * 1e6).round() as u64
+            node::Instant::from_nanos(lockstep_ns(n))
         };
         let cycle_latency = core::mem::take(&mut arrival_latency);
-        // --- Receive the joints' STATE(n), sampled at the phase-0 tick k − ratio.
+        // States of this cycle the fault layer took away (they count as arrived for the wait).
+        let mut taken_now = 0u32;
+        // --- The joints' STATE(n), sampled at their phase-0 tick k − ratio.
         if n > 0 && bus.ok {
-            let mut raw_seen = [false; N];
+            for f in bus.faults.due(now.as_micros()) {
+                hand_over(&mut master, &mut rep, now, &f);
+            }
             let waited = Instant::now();
-            for f in bus.faults.due(now_us) {
-                handle(&mut bus, &mut latest, &mut rep, n, now_us, t, f);
-            }
-            for f in early.drain(..) {
-                if let Ok(Message::State { node, state }) = decode(f.id, f.payload()) {
-                    let j = usize::from(node).saturating_sub(1);
-                    if j < N && u64::from(state.cycle) == n % 65536 {
-                        raw_seen[j] = true;
-                    }
-                }
-                handle(&mut bus, &mut latest, &mut rep, n, now_us, t, f);
-            }
             loop {
                 let c = common.control();
-                let pending =
-                    (0..N).any(|j| !raw_seen[j] && joint_process[j].is_some_and(|p| c.alive_mask & (1u64 << p) != 0));
+                let heard = master.heard(n as u16) | taken_now;
+                let pending = (0..N).any(|j| {
+                    heard & (1 << j) == 0 && joint_process[j].is_some_and(|p| c.alive_mask & (1u64 << p) != 0)
+                });
                 let timeout = if realtime || !pending {
                     Duration::ZERO
                 } else {
@@ -342,13 +342,7 @@ fn run_n<const N: usize>(spec: &NodeSpec, s: &Scenario, stop: &AtomicBool) -> Re
                 };
                 match bus.port.recv(timeout) {
                     Ok(Some(f)) => {
-                        if let Ok(Message::State { node, state }) = decode(f.id, f.payload()) {
-                            let j = usize::from(node).saturating_sub(1);
-                            if j < N && u64::from(state.cycle) == n % 65536 {
-                                raw_seen[j] = true;
-                            }
-                        }
-                        handle(&mut bus, &mut latest, &mut rep, n, now_us, t, f);
+                        deliver(&mut bus, &mut master, &mut rep, now, t, f, &mut taken_now);
                     }
                     Ok(None) => {
                         if realtime || !pending || c.flags & control_flags::STOP != 0 || stop.load(Ordering::Relaxed) {
@@ -367,85 +361,40 @@ fn run_n<const N: usize>(spec: &NodeSpec, s: &Scenario, stop: &AtomicBool) -> Re
                 }
             }
         }
+        let heard = master.heard(n as u16);
         let mut missing_mask = 0u32;
         if n > 0 {
-            for j in 0..N {
-                fb[j] = match &latest[j] {
-                    Some((got, st)) if n.saturating_sub(*got) <= u64::from(spec.max_missed_states) => feedback_of(st),
-                    _ => MISSING_FEEDBACK,
-                };
-                if latest[j].as_ref().is_none_or(|(got, _)| *got != n) {
-                    rep.missing_states[j] += 1;
+            for (j, m) in rep.missing_states.iter_mut().enumerate() {
+                if heard & (1 << j) == 0 {
+                    *m += 1;
                     missing_mask |= 1 << j;
                 }
             }
-            // --- The timeline, exactly as the in-process run applies it (`hil::sim::run::run_n`):
-            // the first command once the joints report valid sensors (retried while the task has
-            // no feedback, up to 0.1 s), then enable; timed commands once every joint is enabled
-            // (the world's brakes are off: the first cycle whose states are all Enabled).
-            running |= fb.iter().all(|f| f.health == NodeState::Enabled);
-            if !started {
-                match task.command(&setup.command) {
-                    Ok(()) => {
-                        task.enable();
-                        started = true;
-                    }
-                    Err(Reject::NoFeedback) if t < 0.1 => {}
-                    Err(r) => {
-                        rep.error = Some(format!("initial command rejected: {r:?}"));
-                        end = "initial command rejected";
-                        break;
-                    }
-                }
-            }
-            while let Some(tc) = s.commands.get(next_cmd).filter(|c| running && c.t_s <= t + 1e-9) {
-                let cmd = apply(&setup.command, tc, &setup.tool0);
-                let result = task.command(&cmd);
-                let accepted = result.is_ok();
-                if accepted {
-                    setup.command = cmd;
-                }
-                if accepted == tc.expect_reject {
-                    rep.error.get_or_insert(format!(
-                        "command at t = {} s was {} (expected {})",
-                        tc.t_s,
-                        if accepted {
-                            "accepted".to_string()
-                        } else {
-                            format!("rejected: {:?}", result.err().unwrap_or(Reject::NoFeedback))
-                        },
-                        if tc.expect_reject { "a rejection" } else { "acceptance" }
-                    ));
-                }
-                rep.commands.push(CommandOutcome {
-                    t_s: tc.t_s,
-                    accepted,
-                    reject: result.err().as_ref().map(|r| format!("{r:?}")),
-                    expect_reject: tc.expect_reject,
-                });
-                next_cmd += 1;
+            // The timeline, exactly as the in-process run applies it (`hil::sim::timeline`).
+            let fb = master.current_feedback();
+            timeline.before_task(s, &mut setup, master.task_mut(), &fb, n as f64 * cycle_s);
+            if timeline.fatal {
+                end = "initial command rejected";
+                break;
             }
         }
-        let mut st = status_of(&task, n, t);
-        // --- The tick and the commands of cycle n + 1.
-        let out = task.tick(&fb);
-        if let TaskState::Hold(r) = task.status().state
+        let mut st = status_of(master.task(), n, t);
+        // --- The task, the commands of cycle n + 1, SYNC(n + 1).
+        let out = *master.handle_task(now);
+        let fb = *master.feedback();
+        if let TaskState::Hold(r) = master.task().status().state
             && r != firmware::cartesian::HoldReason::Commanded
         {
             rep.hold.get_or_insert((n, format!("{r:?}")));
         }
-        let c = (n + 1) as u16;
-        for f in &encode_output(&mut tx, c, &out) {
-            bus.send(k, f);
+        if master.stopping() {
+            rep.stop_cycle.get_or_insert(n);
         }
-        if realtime {
-            let slot = usize::from(c) % 4096;
-            if sync_sent.len() <= slot {
-                sync_sent.resize(4096, 0);
-            }
-            sync_sent[slot] = monotonic_ns();
+        master.handle_cycle_start(now);
+        if realtime && let Some(slot) = sync_sent.get_mut(usize::from(master.cycle()) % 4096) {
+            *slot = monotonic_ns();
         }
-        bus.send(k, &Message::Sync(Sync { cycle: c }).encode());
+        bus.send_all(k, &mut master);
         // --- Status for the recorder (n > 0: where the in-process run records).
         if n > 0 {
             st.enable = u32::from(out.enable);
@@ -453,16 +402,10 @@ fn run_n<const N: usize>(spec: &NodeSpec, s: &Scenario, stop: &AtomicBool) -> Re
             for i in 0..N.min(MAX_JOINTS) {
                 st.torque[i] = out.joints[i].torque_nm;
                 st.gravity[i] = out.joints[i].gravity_nm;
-                st.health[i] = match fb[i].health {
-                    NodeState::Disabled => 0,
-                    NodeState::Ready => 1,
-                    NodeState::Enabled => 2,
-                    NodeState::Hold => 3,
-                    NodeState::Fault => 4,
-                };
+                st.health[i] = u8::from(fb[i].health);
             }
             st.missing_mask = missing_mask;
-            let vc = bus.validator.counters();
+            let vc = master.wire_counters();
             st.rx = [vc.accepted, vc.rejected(), vc.stale];
             st.fault_frames = [
                 bus.faults.counts.dropped as u32,
@@ -479,12 +422,15 @@ fn run_n<const N: usize>(spec: &NodeSpec, s: &Scenario, stop: &AtomicBool) -> Re
         }
         n += 1;
     }
+    rep.commands = std::mem::take(&mut timeline.commands);
+    rep.error = timeline.error.take();
     lateness.finish();
     rep.lateness = lateness;
     rep.sync_to_state_us = (if lat_n > 0 { lat_sum / lat_n as f64 } else { 0.0 }, lat_max, lat_n);
-    rep.gains_frames = tx.gains_frames();
+    rep.gains_frames = master.gains_frames();
     rep.cycles = n;
     rep.end = end.into();
+    let task = master.task();
     let x = task.stats();
     rep.task = vec![
         ("ticks".into(), x.ticks as f64),
@@ -501,12 +447,48 @@ fn run_n<const N: usize>(spec: &NodeSpec, s: &Scenario, stop: &AtomicBool) -> Re
     rep.final_state = format!("{fs:?}");
     rep.final_state_ok = matches!(fs, TaskState::Cartesian(_) | TaskState::Joint)
         || matches!(setup.command, firmware::cartesian::command::Command::Hold);
-    let vc = bus.validator.counters();
+    let vc = master.wire_counters();
     rep.rx = [vc.accepted, vc.rejected(), vc.stale];
     rep.rx_refused = [vc.unknown_id, vc.bad_length, vc.bad_version, vc.decode_error];
+    rep.refused_frames = RefusedFrames::of(&master.stats().refused);
+    rep.tx_overflow = master.tx_counts().1;
+    rep.safety_stops = master.stats().safety_stops;
     rep.fault_counts = bus.faults.counts;
     rep.bus_down = bus.down.take();
     Ok(rep)
+}
+
+/// One frame from the interface: through the injected-fault layer to the node. A state the
+/// fault layer took away (lost, corrupted, delayed) is noted in `taken` (bit j for joint j + 1):
+/// in lockstep it was on the wire all the same, so the wait for the cycle's states ends.
+fn deliver<const N: usize>(
+    bus: &mut Bus,
+    master: &mut MasterNode<N>,
+    rep: &mut CartesianReport,
+    now: node::Instant,
+    t: f64,
+    f: BusFrame,
+    taken: &mut u32,
+) -> Option<Received> {
+    let (f, slot) = bus.faults.filter_tagged(now.as_micros(), t, f);
+    if let Some(crate::bus::faults::Slot::State(n)) = slot {
+        *taken |= 1u32.checked_shl(u32::from(n).saturating_sub(1)).unwrap_or(0);
+    }
+    Some(hand_over(master, rep, now, &f?))
+}
+
+/// Gives a frame to the node; notes the emergencies it reports.
+fn hand_over<const N: usize>(
+    master: &mut MasterNode<N>,
+    rep: &mut CartesianReport,
+    now: node::Instant,
+    f: &BusFrame,
+) -> Received {
+    let r = master.handle_frame(now, &f.as_rx(now));
+    if let Received::Emergency { node, code } = r {
+        rep.emergencies.push((u64::from(master.cycle()), node, code.0));
+    }
+    r
 }
 
 /// Lockstep: the plant's tick, from its sensor samples (published at the start of each tick).
@@ -550,41 +532,5 @@ impl PlantClock {
             }
             wait_events(&self.wake, Duration::from_millis(5), &mut self.events)?;
         }
-    }
-}
-
-/// One received frame: through the fault layer and the validator; keeps each joint's newest state.
-fn handle<const N: usize>(
-    bus: &mut Bus,
-    latest: &mut [Option<(u64, wire::JointState)>; N],
-    rep: &mut CartesianReport,
-    n: u64,
-    now_us: u64,
-    t: f64,
-    f: wire::Frame,
-) {
-    let is_joint_frame = matches!(
-        MessageId::from_raw(f.id),
-        Some(MessageId::State(_) | MessageId::Emergency(1..))
-    );
-    if !is_joint_frame {
-        return;
-    }
-    let Some(f) = bus.faults.filter(now_us, t, f) else {
-        return;
-    };
-    match bus.validator.accept(now_us, f.id, f.payload()) {
-        Ok(Message::State { node, state }) => {
-            let j = usize::from(node).saturating_sub(1);
-            if let Some(slot) = latest.get_mut(j) {
-                let st = wire::JointState::from_frame(&state);
-                // The state tagged c was sampled at the phase-0 tick SYNC(c) started; its age
-                // counts in cycles from there.
-                let cycle = n - (n % 65536) + u64::from(state.cycle);
-                *slot = Some((cycle.min(n), st));
-            }
-        }
-        Ok(Message::Emergency { node, emcy }) => rep.emergencies.push((n, node, emcy.code.0)),
-        _ => {}
     }
 }

@@ -1,32 +1,33 @@
-//! The joint node process: one or more `firmware::joint::JointController`s (3 kHz) on the host.
-//! Sensor samples come from the plant over iceoryx2, motor torques go back the same way, and the
-//! node talks to the Cartesian node over CAN FD (SocketCAN or the shared-memory bus).
+//! The joint node process: one or more `firmware::node::JointNode`s (3 kHz) on the host, driven
+//! exactly as the joint board drives its node: frames in (`handle_frame`), the tick with the
+//! sensor sample (`handle_tick`), frames out (`poll_transmit`), the power stage's outputs
+//! (`poll_output`). Sensor samples come from the plant over iceoryx2, motor torques and brake
+//! requests go back the same way, frames go over CAN FD (SocketCAN or the shared-memory bus). This
+//! file only moves bytes and samples: it never builds, parses or acts on a frame.
 //!
 //! ```text
-//!  lockstep, tick k (t_k = k·T), cycle c = k/3 + 1 at a cycle start (phase 0):
-//!    wait sensors(k) ─▶ [k % 3 = 0: read frames until SYNC(c); command_for(c)]
-//!    ─▶ tick every hosted joint ─▶ [k % 3 = 0: STATE(c) of each joint, the sample of this tick]
-//!    ─▶ actuators(k) (τ_m, brake request), wake the plant
+//!  lockstep, tick k (t_k = k·T), at a cycle start (k % 3 = 0, phase 0):
+//!    wait sensors(k) ─▶ [k % 3 = 0: hand frames to the nodes until one reports SYNC]
+//!    ─▶ handle_tick of every hosted node ─▶ poll_transmit → bus (STATE(c) after phase 0)
+//!    ─▶ actuators(k) (τ_m, brake), wake the plant
 //! ```
 //!
-//! This is the bus's cycle and the in-process world's order (`hil::sim::world`): STATE(c) leaves
-//! right after the phase-0 tick that applied COMMAND(c); the Cartesian node's task on it runs
-//! while the joints tick phases 1 and 2, and its COMMAND(c + 1) applies at the next phase 0.
+//! In lockstep the frames read at phase 0 are stamped 70 µs (`PHASE0_OFFSET_US`) before the tick,
+//! where SYNC's start of frame is on the protocol's bus: the node's phase lock then sees SYNC
+//! exactly where the in-process world's bus model puts it, and both runs label the same ticks.
+//! In real time the frames are stamped on arrival and the ticks follow the plant's samples.
 //!
-//! Faults the node detects: the plant gone (no samples: the node ticks on its own clock with
-//! invalid samples, the firmware latches its sensor fault, the node reports and exits), the master
-//! gone (no SYNC: no commands, the firmware's watchdog holds the joint; after the SYNC timeout the
-//! node reports `SYNC_LOST` in its states and one EMCY, and sends heartbeats while it stays out of
-//! the cyclic exchange), the interface down.
+//! Faults the process sees from outside the nodes: the plant gone (no samples: the nodes tick on
+//! their own clock with invalid samples, the firmware latches its sensor fault, the process
+//! reports and exits), the master gone (no SYNC: the nodes' watchdog, SYNC watch and heartbeats
+//! act), the interface down.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use firmware::joint::{JointCommand, JointController, JointInput, NodeState, SensorSample};
-use firmware::link::{
-    SyncEdge, SyncWatch, command_from_wire, emergency_frame, fault_latched, heartbeat_frame, params, state_frame,
-    state_frame_with, sync_lost_frame,
-};
+use firmware::joint::{NodeState, SensorSample};
+use firmware::link::SyncEdge;
+use firmware::node::{self, JointNode, Received};
 use host_sim::ipc::clock::{Lateness, monotonic_ns, sleep_until, try_realtime};
 use host_sim::ipc::names::event;
 use host_sim::ipc::payload::{control_flags, sensor_flags, valid};
@@ -34,14 +35,13 @@ use host_sim::ipc::ports::{Common, err, pubsub, send, wait_events};
 use host_sim::ipc::{ActuatorFrame, MAX_JOINTS, Pacing, RunIpc, SensorFrame, Service};
 use iceoryx2::prelude::*;
 use serde::{Deserialize, Serialize};
-use shared_model::wire::schedule::{SYNC_TIMEOUT_CYCLES, heartbeat_due};
-use shared_model::wire::{CommandRx, FaultCode, Message, MessageId, ParamRequest, SyncStatus, Validator, decode};
+use shared_model::wire::schedule::PHASE0_OFFSET_US;
 
 use super::can::{CanPort, FaultCounts, RxFaults};
 use super::spec::{NodeSpec, Role};
 use super::status::{JointStatus, JointStatusEntry, joint_flags};
-use crate::bus::TransportError;
-use crate::scenario::{FaultKind, Scenario};
+use crate::bus::{BusFrame, TransportError};
+use crate::scenario::Scenario;
 use crate::sim::build::build;
 
 /// What happened to one joint during the run.
@@ -53,10 +53,15 @@ pub struct JointOutcome {
     pub hold_tick: Option<u64>,
     /// First tick of a controlled stop.
     pub stop_tick: Option<u64>,
-    /// First tick in Fault and the firmware fault code.
+    /// First tick with the brake closed and the power stage off after the start (a stop that
+    /// parked, a fault reaction that ended).
+    pub braked_tick: Option<u64>,
+    /// First tick in Fault and the fault code's name.
     pub fault: Option<(u64, String)>,
     /// The state at the end.
     pub final_state: String,
+    /// The brake was closed at the end.
+    pub final_brake: bool,
     /// Largest |τ_m| (N m).
     pub max_tau_m: f32,
     /// Largest |τ_m(k) − τ_m(k−1)| while the joint was enabled (N m).
@@ -65,6 +70,31 @@ pub struct JointOutcome {
     pub rejected_commands: u32,
     /// Watchdog trips.
     pub watchdog_trips: u32,
+}
+
+/// Frames the nodes refused before the wire codec, by kind (summed over the hosted nodes).
+#[derive(Debug, Clone, Copy, Default, Serialize, Deserialize, PartialEq, Eq)]
+pub struct RefusedFrames {
+    /// Remote (RTR) frames.
+    pub remote: u32,
+    /// 29-bit identifiers.
+    pub extended: u32,
+    /// Classic CAN frames.
+    pub classic: u32,
+    /// Error frames.
+    pub error_frames: u32,
+}
+
+impl RefusedFrames {
+    /// The counts of one node.
+    pub fn of(r: &node::FrameRefusals) -> Self {
+        Self {
+            remote: r.remote,
+            extended: r.extended,
+            classic: r.classic,
+            error_frames: r.error_frames,
+        }
+    }
 }
 
 /// The joint process's end-of-run report.
@@ -92,10 +122,14 @@ pub struct JointReport {
     pub bus_down: Option<(u64, String)>,
     /// Per joint.
     pub joints: Vec<JointOutcome>,
-    /// Validator: accepted, refused, stale.
+    /// Validator: accepted, refused, stale (summed over the hosted nodes).
     pub rx: [u32; 3],
     /// Refusals by kind: unknown id, bad length, bad version, decode error.
     pub rx_refused: [u32; 4],
+    /// Refusals before the codec: remote, extended, classic, error frames.
+    pub refused_frames: RefusedFrames,
+    /// Frames the nodes could not queue (their transmit queue was full).
+    pub tx_overflow: u32,
     /// Injected bus faults.
     pub fault_counts: FaultCounts,
     /// Real time: lateness of the ticks.
@@ -144,10 +178,10 @@ pub fn run(spec: &NodeSpec, stop: &AtomicBool) -> Result<JointReport, String> {
     }
 }
 
-struct Node {
+/// One hosted joint: its node and what the process records of it.
+struct Hosted {
     joint: usize,
-    ctl: JointController,
-    rx: CommandRx,
+    node: JointNode,
     outcome: JointOutcome,
     last_tau: f32,
     cycles_without_command: u32,
@@ -158,44 +192,25 @@ struct Io {
     spec: NodeSpec,
     common: Common,
     port: CanPort,
-    validator: Validator,
     faults: RxFaults,
     report: JointReport,
     bus_ok: bool,
-    /// Parameter requests to hosted joints, answered after the tick (node, request).
-    param_requests: Vec<(u8, ParamRequest)>,
 }
 
 impl Io {
-    /// Handles one raw frame from the master at receiver time `now_us`, sim time `t`.
-    fn handle(&mut self, nodes: &mut [Node], now_us: u64, t: f64, f: shared_model::wire::Frame) -> Option<u16> {
-        let f = self.faults.filter(now_us, t, f)?;
-        self.accept(nodes, now_us, f)
+    /// One frame from the interface: through the injected-fault layer to every hosted node.
+    /// Returns whether it was the cycle's SYNC: a node took it as SYNC, or the fault layer took
+    /// a SYNC away from the nodes (lost, corrupted, delayed: it was on the wire all the same).
+    fn deliver(&mut self, nodes: &mut [Hosted], now: node::Instant, t: f64, f: BusFrame) -> bool {
+        let (f, taken) = self.faults.filter_tagged(now.as_micros(), t, f);
+        let synced = f.is_some_and(|f| hand_over(nodes, now, &f));
+        synced || taken == Some(crate::bus::faults::Slot::Sync)
     }
 
-    fn accept(&mut self, nodes: &mut [Node], now_us: u64, f: shared_model::wire::Frame) -> Option<u16> {
-        match self.validator.accept(now_us, f.id, f.payload()) {
-            Ok(Message::Sync(s)) => Some(s.cycle),
-            Ok(Message::ParamRequest { node, req }) => {
-                if nodes.iter().any(|n| n.joint + 1 == usize::from(node)) {
-                    self.param_requests.push((node, req));
-                }
-                None
-            }
-            Ok(msg) => {
-                nodes.iter_mut().for_each(|n| n.rx.handle(&msg));
-                None
-            }
-            Err(_) => None,
-        }
-    }
-
-    fn deliver_due(&mut self, nodes: &mut [Node], now_us: u64) -> Option<u16> {
-        let mut sync = None;
-        for f in self.faults.due(now_us) {
-            if let Some(c) = self.accept(nodes, now_us, f) {
-                sync = Some(c);
-            }
+    fn deliver_due(&mut self, nodes: &mut [Hosted], now: node::Instant) -> bool {
+        let mut sync = false;
+        for f in self.faults.due(now.as_micros()) {
+            sync |= hand_over(nodes, now, &f);
         }
         sync
     }
@@ -210,9 +225,15 @@ impl Io {
         }
     }
 
-    fn send(&mut self, k: u64, f: &shared_model::wire::Frame) {
-        if let Err(e) = self.port.send(f) {
-            self.bus_error(k, &e);
+    fn send_all(&mut self, k: u64, nodes: &mut [Hosted]) {
+        for n in nodes.iter_mut() {
+            while let Some(f) = n.node.poll_transmit() {
+                if self.bus_ok
+                    && let Err(e) = self.port.send(&f)
+                {
+                    self.bus_error(k, &e);
+                }
+            }
         }
     }
 
@@ -221,21 +242,20 @@ impl Io {
         self.spec.index_of(role).is_none_or(|p| c.alive_mask & (1u64 << p) != 0)
     }
 
-    /// Lockstep: reads frames until the raw SYNC(c) is seen (the master sends it after the
-    /// commands of the cycle), the master is gone or the interface fails. Returns whether SYNC(c)
-    /// arrived.
+    /// Lockstep, phase 0: hands frames to the nodes until one reports SYNC (the master sends it
+    /// after the cycle's commands), the master is gone or the interface fails. Returns whether
+    /// SYNC arrived.
     fn until_sync(
         &mut self,
-        nodes: &mut [Node],
+        nodes: &mut [Hosted],
         k: u64,
-        now_us: u64,
+        now: node::Instant,
         t: f64,
-        c: u16,
         stop: &AtomicBool,
     ) -> Result<bool, String> {
-        self.deliver_due(nodes, now_us);
+        let mut synced = self.deliver_due(nodes, now);
         if !self.bus_ok {
-            return Ok(false);
+            return Ok(synced);
         }
         let started = Instant::now();
         let stall = Duration::from_millis(self.spec.stall_timeout_ms.max(1));
@@ -245,18 +265,9 @@ impl Io {
         } else {
             Duration::ZERO
         };
-        loop {
+        while !synced {
             match self.port.recv(wait) {
-                Ok(Some(f)) => {
-                    if !MessageId::raw_from_master(f.id) {
-                        continue;
-                    }
-                    let is_sync = matches!(decode(f.id, f.payload()), Ok(Message::Sync(s)) if s.cycle == c);
-                    self.handle(nodes, now_us, t, f);
-                    if is_sync {
-                        return Ok(true);
-                    }
-                }
+                Ok(Some(f)) => synced |= self.deliver(nodes, now, t, f),
                 Ok(None) => {
                     if !self.alive(&Role::Cartesian) || stop.load(Ordering::Relaxed) {
                         return Ok(false);
@@ -266,7 +277,7 @@ impl Io {
                     }
                     if started.elapsed() > stall {
                         return Err(format!(
-                            "lockstep stalled at tick {k}: no SYNC({c}) from the live Cartesian node within {stall:?}"
+                            "lockstep stalled at tick {k}: no SYNC from the live Cartesian node within {stall:?}"
                         ));
                     }
                 }
@@ -276,30 +287,34 @@ impl Io {
                 }
             }
         }
+        Ok(true)
     }
 
-    /// Reads whatever frames are waiting; returns the newest SYNC cycle among them.
-    fn drain(&mut self, nodes: &mut [Node], k: u64, now_us: u64, t: f64) -> Option<u16> {
-        let mut sync = self.deliver_due(nodes, now_us);
-        if !self.bus_ok {
-            return sync;
-        }
-        loop {
+    /// Real time: hands every waiting frame to the nodes, stamped on arrival.
+    fn drain(&mut self, nodes: &mut [Hosted], k: u64, t: f64) {
+        self.deliver_due(nodes, node::Instant::from_nanos(monotonic_ns()));
+        while self.bus_ok {
             match self.port.recv(Duration::ZERO) {
-                Ok(Some(f)) if MessageId::raw_from_master(f.id) => {
-                    if let Some(c) = self.handle(nodes, now_us, t, f) {
-                        sync = Some(c);
-                    }
+                Ok(Some(f)) => {
+                    let now = node::Instant::from_nanos(monotonic_ns());
+                    self.deliver(nodes, now, t, f);
                 }
-                Ok(Some(_)) => {}
-                Ok(None) => return sync,
-                Err(e) => {
-                    self.bus_error(k, &e);
-                    return sync;
-                }
+                Ok(None) => return,
+                Err(e) => self.bus_error(k, &e),
             }
         }
     }
+}
+
+/// Gives a frame to every hosted node (all of them are on the same bus); true if one took it as
+/// SYNC.
+fn hand_over(nodes: &mut [Hosted], now: node::Instant, f: &BusFrame) -> bool {
+    let rx = f.as_rx(now);
+    let mut sync = false;
+    for n in nodes.iter_mut() {
+        sync |= matches!(n.node.handle_frame(now, &rx), Received::Sync { .. });
+    }
+    sync
 }
 
 fn run_n<const N: usize>(spec: &NodeSpec, scenario: &Scenario, stop: &AtomicBool) -> Result<JointReport, String> {
@@ -313,12 +328,11 @@ fn run_n<const N: usize>(spec: &NodeSpec, scenario: &Scenario, stop: &AtomicBool
     }
     let period = world.plant.period();
     let ratio = world.ratio;
-    let mut nodes: Vec<Node> = hosted
+    let mut nodes: Vec<Hosted> = hosted
         .iter()
-        .map(|&j| Node {
+        .map(|&j| Hosted {
             joint: j,
-            ctl: world.joints[j].clone(),
-            rx: CommandRx::new((j + 1) as u8),
+            node: world.joints[j].clone(),
             outcome: JointOutcome {
                 joint: j,
                 ..JointOutcome::default()
@@ -329,12 +343,6 @@ fn run_n<const N: usize>(spec: &NodeSpec, scenario: &Scenario, stop: &AtomicBool
         })
         .collect();
     drop(world);
-    let drop_windows: Vec<(f64, f64)> = scenario
-        .faults
-        .iter()
-        .filter(|f| f.kind == FaultKind::DropCommands)
-        .map(|f| (f.t_s, f.t_s + f.duration_s))
-        .collect();
 
     let realtime = matches!(spec.pacing, Pacing::RealTime);
     let mut warnings = Vec::new();
@@ -371,7 +379,6 @@ fn run_n<const N: usize>(spec: &NodeSpec, scenario: &Scenario, stop: &AtomicBool
         spec: spec.clone(),
         common,
         port,
-        validator: Validator::default(),
         faults: RxFaults::new(spec.bus_faults.clone(), spec.process_index),
         report: JointReport {
             process: spec.process_index,
@@ -379,7 +386,6 @@ fn run_n<const N: usize>(spec: &NodeSpec, scenario: &Scenario, stop: &AtomicBool
             ..JointReport::default()
         },
         bus_ok: true,
-        param_requests: Vec::new(),
     };
     io.common.announce_ready(spec.process_index);
     let start_ns = io.common.wait_start(&wake, stop, Duration::from_secs(120))?.start_ns;
@@ -392,14 +398,10 @@ fn run_n<const N: usize>(spec: &NodeSpec, scenario: &Scenario, stop: &AtomicBool
     let mut events = Vec::new();
     let mut k: u64 = 0;
     let mut last_tick: Option<u64> = None;
-    let mut rt_tag: u16 = 0;
-    let mut rt_phase: u64 = 0;
     let period_ns = (period * 1e9).round() as u64;
     let sample_timeout = Duration::from_nanos(period_ns * u64::from(spec.sample_timeout_periods.max(2)));
     let mut lateness = Lateness::default();
     let mut flags_now = 0u32;
-    let mut sync_watch = SyncWatch::new(SYNC_TIMEOUT_CYCLES);
-    let mut sync_seen = false;
     let end_reason;
     loop {
         // --- 1. The sample of this tick.
@@ -481,67 +483,23 @@ fn run_n<const N: usize>(spec: &NodeSpec, scenario: &Scenario, stop: &AtomicBool
         last_tick = Some(k);
         let started_ns = monotonic_ns();
         let t = frame.t;
-        let now_us = if realtime {
-            started_ns / 1000
-        } else {
-            (t * 1e6).round() as u64
-        };
 
-        // --- 2. The bus: commands at a cycle start.
-        let mut start_cycle: Option<u16> = None;
-        // Phase 0: the first tick of a cycle (after SYNC, or on the joint's own count without it).
-        let mut phase0 = false;
+        // --- 2. The bus: in lockstep the master's frames at phase 0 (stamped where SYNC starts
+        // on the protocol's bus), in real time whatever has arrived.
+        let now = if realtime {
+            node::Instant::from_nanos(started_ns)
+        } else {
+            node::Instant::from_nanos(crate::sim::world::tick_ns(k, ratio))
+        };
         if realtime {
-            match io.drain(&mut nodes, k, now_us, t) {
-                Some(c) => {
-                    rt_tag = c;
-                    rt_phase = 0;
-                    phase0 = true;
-                    sync_seen = true;
-                    start_cycle = Some(c);
-                    flags_now &= !joint_flags::SYNC_MISSING;
-                }
-                None => {
-                    rt_phase += 1;
-                    if rt_phase >= ratio {
-                        rt_phase = 0;
-                        phase0 = true;
-                        sync_seen = false;
-                        rt_tag = rt_tag.wrapping_add(1);
-                        flags_now |= joint_flags::SYNC_MISSING;
-                        io.report.sync_missing_tick.get_or_insert(k);
-                    }
-                }
-            }
+            io.drain(&mut nodes, k, t);
         } else if k.is_multiple_of(ratio) {
-            let c = (k / ratio + 1) as u16;
-            phase0 = true;
-            sync_seen = io.until_sync(&mut nodes, k, now_us, t, c, stop)?;
-            if sync_seen {
-                flags_now &= !joint_flags::SYNC_MISSING;
-            } else {
-                flags_now |= joint_flags::SYNC_MISSING;
+            let stamp = now.minus_nanos(u64::from(PHASE0_OFFSET_US) * 1000);
+            let synced = io.until_sync(&mut nodes, k, stamp, t, stop)?;
+            if !synced {
                 io.report.sync_missing_tick.get_or_insert(k);
             }
-            start_cycle = Some(c);
         }
-        // Lockstep, phases 1 and 2: the master's frames wait for the next phase 0 (`until_sync`
-        // reads them in order), so a SYNC sent during phase 2 cannot be taken a tick early.
-        let sync_edge = if phase0 {
-            sync_watch.cycle(sync_seen)
-        } else {
-            SyncEdge::None
-        };
-        let dropping = drop_windows.iter().any(|(a, b)| t >= *a && t < *b);
-        let commands: Vec<Option<JointCommand>> = nodes
-            .iter()
-            .map(|n| {
-                start_cycle
-                    .filter(|_| !dropping)
-                    .and_then(|c| n.rx.command_for(c).ok())
-                    .map(|c| command_from_wire(&c))
-            })
-            .collect();
 
         // --- 3. The ticks.
         let mut act = ActuatorFrame {
@@ -549,89 +507,53 @@ fn run_n<const N: usize>(spec: &NodeSpec, scenario: &Scenario, stop: &AtomicBool
             process: spec.process_index,
             ..ActuatorFrame::default()
         };
-        for (n, cmd) in nodes.iter_mut().zip(&commands) {
-            let was = n.ctl.node_state();
-            if start_cycle.is_some() {
-                n.commanded = cmd.is_some();
-                n.cycles_without_command = if cmd.is_some() {
+        let mut last_of_cycle = false;
+        for n in nodes.iter_mut() {
+            let was = n.node.report().node_state;
+            let info = n.node.handle_tick(now, sample_of(&frame.samples[n.joint]));
+            let out = n.node.poll_output();
+            note(&mut n.outcome, k, n.node.report(), out, n.last_tau, was);
+            n.last_tau = out.tau_m_nm;
+            if info.plan.index == 0 {
+                n.commanded = info.command_applied;
+                n.cycles_without_command = if info.command_applied {
                     0
                 } else {
                     n.cycles_without_command.saturating_add(1)
                 };
+                match info.sync_edge {
+                    SyncEdge::Lost => {
+                        io.report.sync_lost_tick.get_or_insert(k);
+                        flags_now |= joint_flags::SYNC_LOST;
+                    }
+                    SyncEdge::Regained => flags_now &= !joint_flags::SYNC_LOST,
+                    SyncEdge::None => {}
+                }
+                if info.command_applied {
+                    flags_now &= !joint_flags::SYNC_MISSING;
+                } else {
+                    flags_now |= joint_flags::SYNC_MISSING;
+                }
             }
-            let input = JointInput {
-                now: k as u32,
-                sample: sample_of(&frame.samples[n.joint]),
-                command: *cmd,
-            };
-            let out = n.ctl.tick(&input);
-            let r = out.report;
-            note(&mut n.outcome, k, &r, out.tau_m_nm, n.last_tau, was);
-            n.last_tau = out.tau_m_nm;
-            if fault_latched(was, &r) {
-                io.send(k, &emergency_frame((n.joint + 1) as u8, &r, rt_tag));
-            }
+            last_of_cycle |= u64::from(info.plan.index) + 1 == ratio;
             if n.joint < MAX_JOINTS {
                 act.valid_mask |= 1 << n.joint;
                 act.tau_m[n.joint] = f64::from(out.tau_m_nm);
-                // Brake: closed once the joint's power stage is off.
+                // The brake is closed once the joint's power stage is off.
                 if out.brake_engaged && !out.amplifier_on {
                     act.brake_mask |= 1 << n.joint;
                 }
             }
         }
-
-        // --- Parameter requests (read and write the joint's configuration; writes only with the
-        // motor off): answered after the tick, one response each.
-        for (node, req) in core::mem::take(&mut io.param_requests) {
-            if let Some(n) = nodes.iter_mut().find(|n| n.joint + 1 == usize::from(node)) {
-                let resp = params::serve(node, &mut n.ctl, &mut sync_watch, period as f32 * ratio as f32, &req);
-                io.report.param_responses += 1;
-                io.send(k, &params::response_frame(node, &resp));
-            }
+        if realtime && nodes.iter().any(|n| n.node.sync_watch().lost()) {
+            io.report.sync_missing_tick.get_or_insert(k);
         }
 
-        // --- 4. STATE(c) right after the phase-0 tick, with its sample (and SYNC_LOST while it
-        // lasts); outside the cyclic exchange also the heartbeat, staggered by node id.
-        let last_of_cycle = if realtime {
-            rt_phase + 1 == ratio
-        } else {
-            (k + 1).is_multiple_of(ratio)
-        };
-        if phase0 {
-            let c = if realtime { rt_tag } else { (k / ratio + 1) as u16 };
-            let notice = sync_watch.lost().then_some(FaultCode::SYNC_LOST);
-            if sync_edge == SyncEdge::Lost {
-                io.report.sync_lost_tick.get_or_insert(k);
-                flags_now |= joint_flags::SYNC_LOST;
-            }
-            if sync_edge == SyncEdge::Regained {
-                flags_now &= !joint_flags::SYNC_LOST;
-            }
-            for n in &nodes {
-                let node = (n.joint + 1) as u8;
-                io.send(k, &state_frame_with(node, n.ctl.report(), c, notice));
-                if sync_edge == SyncEdge::Lost {
-                    io.report.sync_lost_emcy += 1;
-                    io.send(
-                        k,
-                        &sync_lost_frame(node, n.ctl.report(), c, sync_watch.missing_cycles()),
-                    );
-                }
-                if !sync_seen && heartbeat_due(node, c) {
-                    let status = if sync_watch.seen() {
-                        SyncStatus::FreeRunning
-                    } else {
-                        SyncStatus::NoSync
-                    };
-                    io.report.heartbeats += 1;
-                    let uptime_ms = (t * 1e3) as u32;
-                    io.send(k, &heartbeat_frame(node, n.ctl.report(), status, uptime_ms));
-                }
-            }
-        }
+        // --- 4. What the nodes want on the bus (STATE after phase 0, EMCY, heartbeats,
+        // parameter responses), in the order they produced it.
+        io.send_all(k, &mut nodes);
 
-        // --- 5. Motor torques to the plant.
+        // --- 5. Motor torques and brakes to the plant.
         send(&actuators, act)?;
         let _ = io
             .common
@@ -658,13 +580,35 @@ fn run_n<const N: usize>(spec: &NodeSpec, scenario: &Scenario, stop: &AtomicBool
     io.report.lateness = lateness;
     io.report.ticks = k;
     io.report.end = end_reason.into();
-    let c = io.validator.counters();
-    io.report.rx = [c.accepted, c.rejected(), c.stale];
-    io.report.rx_refused = [c.unknown_id, c.bad_length, c.bad_version, c.decode_error];
+    let mut rx = [0u32; 3];
+    let mut refused = [0u32; 4];
+    for n in &nodes {
+        let c = n.node.wire_counters();
+        let s = n.node.stats();
+        rx[0] += c.accepted;
+        rx[1] += c.rejected();
+        rx[2] += c.stale;
+        refused[0] += c.unknown_id;
+        refused[1] += c.bad_length;
+        refused[2] += c.bad_version;
+        refused[3] += c.decode_error;
+        let f = RefusedFrames::of(&s.refused);
+        io.report.refused_frames.remote += f.remote;
+        io.report.refused_frames.extended += f.extended;
+        io.report.refused_frames.classic += f.classic;
+        io.report.refused_frames.error_frames += f.error_frames;
+        io.report.tx_overflow += n.node.tx_counts().1;
+        io.report.heartbeats += s.heartbeats;
+        io.report.param_responses += s.param_responses;
+        io.report.sync_lost_emcy += s.sync_lost_emergencies;
+    }
+    io.report.rx = rx;
+    io.report.rx_refused = refused;
     io.report.fault_counts = io.faults.counts;
     for n in &mut nodes {
-        let r = n.ctl.report();
+        let r = n.node.report();
         n.outcome.final_state = format!("{:?}", r.node_state);
+        n.outcome.final_brake = n.node.poll_output().brake_engaged && !n.node.poll_output().amplifier_on;
         n.outcome.rejected_commands = r.rejected_commands;
         n.outcome.watchdog_trips = r.watchdog_trips;
     }
@@ -672,11 +616,17 @@ fn run_n<const N: usize>(spec: &NodeSpec, scenario: &Scenario, stop: &AtomicBool
     Ok(io.report)
 }
 
-fn note(o: &mut JointOutcome, k: u64, r: &firmware::joint::JointStateReport, tau: f32, last: f32, was: NodeState) {
+fn note(
+    o: &mut JointOutcome,
+    k: u64,
+    r: &firmware::joint::JointStateReport,
+    out: node::JointOutputs,
+    last: f32,
+    was: NodeState,
+) {
+    let tau = out.tau_m_nm;
     o.max_tau_m = o.max_tau_m.max(tau.abs());
-    if matches!(was, NodeState::Enabled | NodeState::Hold)
-        && matches!(r.node_state, NodeState::Enabled | NodeState::Hold)
-    {
+    if was.motor_on() && r.node_state.motor_on() {
         o.max_tau_m_step = o.max_tau_m_step.max((tau - last).abs());
     }
     if r.node_state == NodeState::Hold {
@@ -685,22 +635,31 @@ fn note(o: &mut JointOutcome, k: u64, r: &firmware::joint::JointStateReport, tau
     if r.stopping {
         o.stop_tick.get_or_insert(k);
     }
+    if o.hold_tick.is_some() && out.brake_engaged && !out.amplifier_on {
+        o.braked_tick.get_or_insert(k);
+    }
     if r.node_state == NodeState::Fault && o.fault.is_none() {
         o.fault = Some((k, r.fault.name_or_unknown().to_string()));
     }
 }
 
-fn status_of(io: &Io, nodes: &[Node], k: u64, t: f64, flags: u32, lateness: &Lateness) -> JointStatus {
-    let c = io.validator.counters();
+fn status_of(io: &Io, nodes: &[Hosted], k: u64, t: f64, flags: u32, lateness: &Lateness) -> JointStatus {
+    let (mut accepted, mut rejected, mut stale) = (0u32, 0u32, 0u32);
+    for n in nodes {
+        let c = n.node.wire_counters();
+        accepted += c.accepted;
+        rejected += c.rejected();
+        stale += c.stale;
+    }
     let mut s = JointStatus {
         tick: k,
         t,
         process: io.spec.process_index,
         count: nodes.len() as u32,
         flags,
-        rx_accepted: c.accepted,
-        rx_rejected: c.rejected(),
-        rx_stale: c.stale,
+        rx_accepted: accepted,
+        rx_rejected: rejected,
+        rx_stale: stale,
         fault_dropped: io.faults.counts.dropped as u32,
         fault_corrupted: io.faults.counts.corrupted as u32,
         fault_delayed: io.faults.counts.delayed as u32,
@@ -709,16 +668,16 @@ fn status_of(io: &Io, nodes: &[Node], k: u64, t: f64, flags: u32, lateness: &Lat
         ..JointStatus::default()
     };
     for (e, n) in s.joints.iter_mut().zip(nodes) {
-        let r = n.ctl.report();
+        let r = n.node.report();
         *e = JointStatusEntry {
             joint: n.joint as u32,
-            node_state: r.node_state as u8,
-            mode: r.mode as u8,
+            node_state: u8::from(r.node_state),
+            mode: u8::from(r.mode),
             fault: r.fault.0,
             stopping: u8::from(r.stopping),
             limits: r.limits.bits(),
             commanded: u8::from(n.commanded),
-            reserved: [0; 2],
+            reserved: [u8::from(r.brake_engaged), 0],
             rejected_commands: r.rejected_commands,
             fault_count: r.fault_count,
             watchdog_trips: r.watchdog_trips,
@@ -734,29 +693,22 @@ fn status_of(io: &Io, nodes: &[Node], k: u64, t: f64, flags: u32, lateness: &Lat
     s
 }
 
-/// The plant is gone: the node keeps ticking on its own clock (3 kHz of wall time) with invalid
-/// samples, so the firmware latches its sensor fault and cuts the motor; it reports its state on
-/// the bus for a few cycles, then returns.
-fn free_run(io: &mut Io, nodes: &mut [Node], k0: u64, ratio: u64, period_ns: u64) {
+/// The plant is gone: the nodes keep ticking on their own clock (3 kHz of wall time) with
+/// invalid samples, so the firmware latches its sensor fault and cuts the motor; their frames
+/// (the state, the fault's EMCY) go out for a few cycles, then the process returns.
+fn free_run(io: &mut Io, nodes: &mut [Hosted], k0: u64, ratio: u64, period_ns: u64) {
     let start = monotonic_ns();
     for i in 0..(6 * ratio) {
         let k = k0 + i;
         sleep_until(start + i * period_ns);
+        let now = node::Instant::from_nanos(monotonic_ns());
         for n in nodes.iter_mut() {
-            let was = n.ctl.node_state();
-            let out = n.ctl.tick(&JointInput {
-                now: k as u32,
-                sample: invalid_sample(),
-                command: None,
-            });
-            note(&mut n.outcome, k, &out.report, out.tau_m_nm, n.last_tau, was);
+            let was = n.node.report().node_state;
+            n.node.handle_tick(now, invalid_sample());
+            let out = n.node.poll_output();
+            note(&mut n.outcome, k, n.node.report(), out, n.last_tau, was);
             n.last_tau = out.tau_m_nm;
         }
-        if k.is_multiple_of(ratio) {
-            let tag = (k / ratio + 1) as u16;
-            for n in nodes.iter() {
-                io.send(k, &state_frame((n.joint + 1) as u8, n.ctl.report(), tag));
-            }
-        }
+        io.send_all(k, nodes);
     }
 }

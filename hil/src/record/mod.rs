@@ -2,6 +2,7 @@
 //! `summary.json` ([`summary`]), CSV files ([`csv`]), the MCAP recording ([`mcap`]) and PNG
 //! plots ([`plots`]).
 
+pub mod bus_timeline;
 pub mod mcap;
 pub mod outputs;
 pub mod plots;

@@ -575,7 +575,7 @@ fn hil_figures<const N: usize>(
     let span = if lockstep { sim_time } else { col.wall_s.max(1e-9) };
     put("bus.load_percent", 100.0 * b.bus_time_s / span.max(1e-9));
     let mut rx = [0u64; 3];
-    let mut fc = [0u64; 3];
+    let mut fc = [0u64; 4];
     // The end-to-end CRC refusals: what the validators refused that was neither stale nor one
     // of the other reported kinds (the nodes report rx = [accepted, rejected, stale] and
     // rx_refused = [unknown id, length, version, field]; rejected is the sum of every kind).
@@ -592,12 +592,14 @@ fn hil_figures<const N: usize>(
         fc[0] += r.fault_counts.dropped;
         fc[1] += r.fault_counts.corrupted;
         fc[2] += r.fault_counts.delayed;
+        fc[3] += r.fault_counts.passed;
     }
     if let Some(c) = &col.cartesian_report {
         add(&c.rx, &c.rx_refused);
         fc[0] += c.fault_counts.dropped;
         fc[1] += c.fault_counts.corrupted;
         fc[2] += c.fault_counts.delayed;
+        fc[3] += c.fault_counts.passed;
     }
     put("bus.rx_accepted", rx[0] as f64);
     put("bus.rx_rejected", rx[1] as f64);
@@ -607,6 +609,8 @@ fn hil_figures<const N: usize>(
     put("bus.fault_dropped", fc[0] as f64);
     put("bus.fault_corrupted", fc[1] as f64);
     put("bus.fault_delayed", fc[2] as f64);
+    // Frames the receivers' fault layers let through (each process counts the frames it reads).
+    put("bus.fault_passed", fc[3] as f64);
     // Timing (real time).
     if !lockstep {
         let refused = col

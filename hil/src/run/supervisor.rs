@@ -127,6 +127,9 @@ pub struct BusCount {
     pub bus_time_s: f64,
     /// Data bytes.
     pub bytes: u64,
+    /// Frames that are not the protocol's, by kind (what the nodes refuse): remote, 29-bit id,
+    /// classic CAN, error frames.
+    pub foreign: [u64; 4],
 }
 
 /// Everything the supervisor collected.
@@ -310,11 +313,25 @@ fn bus_monitor(can: &CanSpec, run: &RunIpc, stop: Arc<AtomicBool>) -> std::threa
     let run = run.clone();
     std::thread::spawn(move || {
         let mut count = BusCount::default();
-        let mut add = |f: &shared_model::wire::Frame| {
+        let mut add = |f: &crate::bus::BusFrame| {
+            use firmware::node::FrameFormat;
             count.frames += 1;
             count.bytes += u64::from(f.len);
-            if let Some(b) = shared_model::wire::busload::frame_bits_exact(f.id, f.payload(), true) {
-                count.bus_time_s += b.duration_ps(shared_model::wire::busload::BitRates::ARM) as f64 * 1e-12;
+            count.bus_time_s += crate::bus::model::frame_time_ps(
+                f,
+                shared_model::wire::busload::BitRates::ARM,
+                crate::bus::model::Stuffing::Exact,
+            ) as f64
+                * 1e-12;
+            let kind = match (f.format, f.extended) {
+                (FrameFormat::Remote, _) => Some(0),
+                (FrameFormat::Error, _) => Some(3),
+                (_, true) => Some(1),
+                (FrameFormat::Classic, false) => Some(2),
+                (FrameFormat::Fd { .. }, false) => None,
+            };
+            if let Some(i) = kind {
+                count.foreign[i] += 1;
             }
         };
         let mut port = match &can {

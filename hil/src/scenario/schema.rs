@@ -60,6 +60,9 @@ pub struct Scenario {
     /// Output options.
     #[serde(default)]
     pub record: Record,
+    /// The in-process world's CAN FD bus model.
+    #[serde(default)]
+    pub bus: BusSection,
     /// Process-run settings (`hil run`; ignored in-process): layout, faults, HIL criteria.
     #[serde(default)]
     pub hil: crate::run::section::HilSection,
@@ -769,5 +772,50 @@ pub struct Record {
 impl Default for Record {
     fn default() -> Self {
         Self { trace: true }
+    }
+}
+
+/// How the stuff bits of the in-process bus model are counted.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum StuffingChoice {
+    /// On each frame's actual bits.
+    #[default]
+    Exact,
+    /// The worst case of each frame's length (the bus-load calculator's).
+    WorstCase,
+}
+
+/// The CAN FD bus of the in-process world (`hil sim`; a process run's bus is vcan0 or the
+/// shared-memory bus): every node's controller as the boards configure it, unless changed here.
+///
+/// ```toml
+/// [bus]
+/// auto_retransmit = true     # FDCAN CCCR.DAR = 0 (false: a frame that loses arbitration is lost)
+/// tx_buffers = 3             # Tx buffers per controller (FDCAN: 3)
+/// stuffing = "exact"         # or "worst_case"
+/// timeline_cycles = 200      # cycles of the bus timeline written to the run folder
+/// ```
+#[derive(Clone, Copy, Debug, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BusSection {
+    /// Automatic retransmission after a lost arbitration or an error.
+    pub auto_retransmit: bool,
+    /// Tx buffers per controller.
+    pub tx_buffers: usize,
+    /// Stuff bits.
+    pub stuffing: StuffingChoice,
+    /// Cycles of the bus timeline kept for the run folder.
+    pub timeline_cycles: u64,
+}
+
+impl Default for BusSection {
+    fn default() -> Self {
+        Self {
+            auto_retransmit: true,
+            tx_buffers: 3,
+            stuffing: StuffingChoice::Exact,
+            timeline_cycles: 200,
+        }
     }
 }

@@ -10,6 +10,7 @@ use firmware::cartesian::command::{
 use firmware::cartesian::trajectory::{RampLimits, rotation_from_vector};
 use firmware::cartesian::{CartesianConfig, CartesianTask, NullspaceLaw, StiffnessFrame};
 use firmware::joint::{JointConfig, JointController, TorqueLoopGains};
+use firmware::node::{JointNode, JointNodeConfig, MasterNode, MasterNodeConfig};
 use host_sim::contacts::{ContactPlane, EndStops, WrenchSchedule};
 use host_sim::integrators::Integrator;
 use host_sim::plant::{Plant, PlantConfig, PlantState};
@@ -17,12 +18,41 @@ use nalgebra::{SVector, UnitQuaternion, Vector3};
 use shared_model::kinematics::forward_kinematics;
 use shared_model::{Pose, RobotModel, Workspace, Wrench, presets};
 
-use super::world::{ActiveFault, FaultWindow, World};
+use super::world::{ActiveFault, FaultWindow, World, WorldBus};
+use crate::bus::model::{BusConfig, ControllerConfig};
 use crate::scenario::validate::expand_or_zero;
 use crate::scenario::{
     ControllerKind, Equilibrium, FaultKind, FrameChoice, IntegratorChoice, NullspaceLawChoice, OuterLoopChoice,
-    Scenario, SensorChoice, Target, TimedCommand, TorqueDerivative,
+    Scenario, SensorChoice, StuffingChoice, Target, TimedCommand, TorqueDerivative,
 };
+
+/// The master node's configuration of a scenario (the same in-process and in a process run).
+pub fn master_config(s: &Scenario) -> MasterNodeConfig {
+    MasterNodeConfig {
+        max_state_age_cycles: u16::try_from(s.hil.max_missed_states).unwrap_or(u16::MAX),
+        ..MasterNodeConfig::protocol()
+    }
+}
+
+/// The in-process bus of a scenario.
+pub fn world_bus(s: &Scenario) -> WorldBus {
+    let b = &s.bus;
+    WorldBus {
+        bus: BusConfig {
+            stuffing: match b.stuffing {
+                StuffingChoice::Exact => crate::bus::model::Stuffing::Exact,
+                StuffingChoice::WorstCase => crate::bus::model::Stuffing::WorstCase,
+            },
+            ..BusConfig::ARM
+        },
+        controller: ControllerConfig {
+            auto_retransmit: b.auto_retransmit,
+            tx_buffers: b.tx_buffers.max(1),
+            ..ControllerConfig::BOARD
+        },
+        timeline_cycles: b.timeline_cycles,
+    }
+}
 
 /// Everything about a built scenario the run and the measurements need.
 #[derive(Clone, Debug)]
@@ -346,7 +376,9 @@ pub fn build<const N: usize>(s: &Scenario) -> Result<(World<N>, Setup<N>), Build
         let cfg = joint_config(s, &model32, i)?;
         b_theta[i] = cfg.apparent_inertia_kg_m2() as f64;
         cfgs.push(cfg);
-        joints.push(JointController::new(cfg).map_err(|e| BuildError(format!("joint {}: {e:?}", i + 1)))?);
+        let ctl = JointController::new(cfg).map_err(|e| BuildError(format!("joint {}: {e:?}", i + 1)))?;
+        let node_cfg = JointNodeConfig::protocol(u8::try_from(i + 1).unwrap_or(0));
+        joints.push(JointNode::new(node_cfg, ctl).map_err(|e| BuildError(format!("joint {} node: {e:?}", i + 1)))?);
     }
     let mut cc = CartesianConfig::from_model(&model32);
     cc.dt_s = (1.0 / s.rates.cartesian_hz) as f32;
@@ -383,8 +415,15 @@ pub fn build<const N: usize>(s: &Scenario) -> Result<(World<N>, Setup<N>), Build
     }
     let task = CartesianTask::new(cc)
         .map_err(|e| BuildError(format!("Cartesian configuration: {} = {}", e.field, e.value)))?;
+    if s.rates.joint_hz != 3000.0 || s.rates.cartesian_hz != 1000.0 {
+        return Err(BuildError(format!(
+            "rates: the bus protocol runs the joints at 3000 Hz and the cycle at 1000 Hz (got {} / {} Hz)",
+            s.rates.joint_hz, s.rates.cartesian_hz
+        )));
+    }
     let ratio = (s.rates.joint_hz / s.rates.cartesian_hz).round() as u64;
-    let mut world = World::new(plant, joints, task, ratio);
+    let master = MasterNode::new(master_config(s), task);
+    let mut world = World::new(plant, joints, master, ratio, world_bus(s));
     world.faults = s
         .faults
         .iter()

@@ -11,6 +11,7 @@ pub mod metrics;
 pub mod record;
 pub mod run;
 pub mod storage;
+pub mod timeline;
 pub mod world;
 
 pub use run::{RunResult, Summary, run, run_n};

@@ -5,18 +5,19 @@ use std::collections::BTreeMap;
 use std::path::Path;
 use std::time::Instant;
 
+use firmware::cartesian::StiffnessFrame;
 use firmware::cartesian::command::Command;
 use firmware::cartesian::validation::Active;
-use firmware::cartesian::{Reject, StiffnessFrame};
 use nalgebra::{Matrix6, Vector6};
 use serde::{Deserialize, Serialize};
 use shared_model::jacobian::jacobian;
 use shared_model::{Pose, Workspace};
 
-use super::build::{Setup, apply, build};
+use super::build::{Setup, build};
 use super::metrics::{Figures, measure};
 use super::record::{Sample, write_csv};
 use super::storage::storage;
+use super::timeline::Timeline;
 use super::world::World;
 use crate::scenario::{Measurement, Scenario, validate::joint_count};
 
@@ -83,6 +84,28 @@ pub struct Summary {
     pub wall_time_s: f64,
     /// Simulated seconds per wall-clock second.
     pub speed_factor: f64,
+    /// The CAN FD bus model: what the controllers and the nodes saw.
+    pub bus: BusSummary,
+}
+
+/// What the in-process bus did (`summary.json` → `bus`).
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct BusSummary {
+    /// Automatic retransmission of every controller.
+    pub auto_retransmit: bool,
+    /// Cycles the master's task ran on.
+    pub cycles: u64,
+    /// Cycles in which at least one STATE of the cycle was not in before the task.
+    pub cycles_missing_states: u64,
+    /// STATE frames that missed their task, per joint.
+    pub missing_states: Vec<u32>,
+    /// Latest end of a cycle's last reply, after SYNC's start of frame (µs).
+    pub worst_states_done_us: f64,
+    /// Per controller (0: the master, then joint 1, 2, …): sent, lost arbitrations, frames lost
+    /// for want of retransmission, Tx buffer full, error frames, bus-off.
+    pub controllers: Vec<crate::bus::model::ControllerStats>,
+    /// Frames the nodes could not hand to their controllers (all Tx buffers busy).
+    pub tx_refused: u64,
 }
 
 /// A run's summary and samples.
@@ -91,6 +114,8 @@ pub struct RunResult<const N: usize> {
     pub summary: Summary,
     /// The 1 kHz samples.
     pub samples: Vec<Sample<N>>,
+    /// The bus timeline of the first cycles (`[bus] timeline_cycles`).
+    pub bus_timeline: Vec<crate::bus::model::BusEvent>,
 }
 
 fn judge(s: &Scenario, figures: &Figures) -> Vec<CriterionResult> {
@@ -118,10 +143,6 @@ fn judge(s: &Scenario, figures: &Figures) -> Vec<CriterionResult> {
         .collect()
 }
 
-fn reject_text(r: &Reject) -> String {
-    format!("{r:?}")
-}
-
 fn f64_pose(p: &Pose<f32>) -> Pose<f64> {
     p.cast::<f64>()
 }
@@ -139,8 +160,8 @@ fn record<const N: usize>(
     let tool_vel: Vector6<f64> = j * qd;
     let t = world.time();
     let wrench = setup.wrench.at(t);
-    let status = world.task.status();
-    let active = world.task.active();
+    let status = world.master.task().status();
+    let active = world.master.task().active();
     let (link_target, k_ext, frame) = match active {
         Active::Cartesian(c) => (
             Some(f64_pose(&c.link_target)),
@@ -206,6 +227,22 @@ fn record<const N: usize>(
     }
 }
 
+fn bus_summary<const N: usize>(world: &World<N>, s: &Scenario) -> BusSummary {
+    // Cycle 0 has no states yet (its task precedes the first tick).
+    let cycles: Vec<_> = world.cycles.iter().filter(|c| c.cycle > 0).collect();
+    let ms = &world.master.stats().missing_states;
+    BusSummary {
+        auto_retransmit: s.bus.auto_retransmit,
+        cycles: cycles.len() as u64,
+        cycles_missing_states: cycles.iter().filter(|c| usize::from(c.states_in_time) < N).count() as u64,
+        // The master counts from cycle 0, whose task no state can reach.
+        missing_states: ms.iter().take(N).map(|m| m.saturating_sub(1)).collect(),
+        worst_states_done_us: cycles.iter().map(|c| c.last_state_ns).max().unwrap_or(0) as f64 / 1e3,
+        controllers: (0..=N).map(|c| world.bus.stats(c)).collect(),
+        tx_refused: world.tx_refused(),
+    }
+}
+
 /// Runs a scenario of an N-joint preset.
 pub fn run_n<const N: usize>(s: &Scenario, file: &Path) -> RunResult<N> {
     let wall = Instant::now();
@@ -225,79 +262,48 @@ pub fn run_n<const N: usize>(s: &Scenario, file: &Path) -> RunResult<N> {
         joint_ticks: 0,
         wall_time_s: 0.0,
         speed_factor: 0.0,
+        bus: BusSummary::default(),
     };
     let mut samples = Vec::new();
     let (mut world, mut setup) = match build::<N>(s) {
         Ok(x) => x,
         Err(e) => {
             summary.error = Some(format!("build: {e}"));
-            return RunResult { summary, samples };
+            return RunResult {
+                summary,
+                samples,
+                bus_timeline: Vec::new(),
+            };
         }
     };
     let with_storage = s.measure.iter().any(|m| matches!(m, Measurement::Storage { .. }));
     let mut ws = Workspace::<f64, N>::new();
-    let mut next_cmd = 0;
-    let mut started = false;
+    let mut timeline = Timeline::new();
     let mut error: Option<String> = None;
     let end = s.duration_s - 0.5 / s.rates.cartesian_hz;
-    while world.time() < end {
+    let period = 1.0 / s.rates.cartesian_hz;
+    while world.time() < end && !timeline.fatal {
         if world.at_cartesian_tick() && world.now > 0 {
-            if !started && world.task.configuration_known() {
-                // As soon as the joints report valid sensors the task can take its first command,
-                // then it enables them.
-                match world.task.command(&setup.command) {
-                    Ok(()) => {
-                        world.task.enable();
-                        started = true;
-                    }
-                    Err(r) => {
-                        error = Some(format!("initial command rejected: {}", reject_text(&r)));
-                        break;
-                    }
-                }
-            } else if !started && world.time() > 0.1 {
-                error = Some("the joints never reported valid sensors".into());
-                break;
-            }
-            // Timeline commands wait until every joint is enabled (the brakes are off).
-            while let Some(tc) = s
-                .commands
-                .get(next_cmd)
-                .filter(|c| world.running() && c.t_s <= world.time() + 1e-9)
-            {
-                let cmd = apply(&setup.command, tc, &setup.tool0);
-                // A target given as a pose is relative to the initial pose; Current keeps it.
-                let result = world.task.command(&cmd);
-                let accepted = result.is_ok();
-                if accepted {
-                    setup.command = cmd;
-                }
-                if accepted == tc.expect_reject {
-                    error.get_or_insert(format!(
-                        "command at t = {} s was {} (expected {})",
-                        tc.t_s,
-                        if accepted {
-                            "accepted".to_string()
-                        } else {
-                            format!("rejected: {}", reject_text(&result.err().unwrap_or(Reject::NoFeedback)))
-                        },
-                        if tc.expect_reject { "a rejection" } else { "acceptance" }
-                    ));
-                }
-                summary.commands.push(CommandOutcome {
-                    t_s: tc.t_s,
-                    accepted,
-                    reject: result.err().as_ref().map(reject_text),
-                    expect_reject: tc.expect_reject,
-                });
-                next_cmd += 1;
-            }
             samples.push(record(&world, &setup, &mut ws, with_storage && world.running()));
         }
-        if let Err(e) = world.step() {
+        // The timeline runs right before each task (the central controller's application), as
+        // in the HIL's Cartesian process.
+        let step = world.step_with(&mut |master, _t| {
+            let c = master.cycle();
+            if c == 0 {
+                return;
+            }
+            let fb = master.current_feedback();
+            timeline.before_task(s, &mut setup, master.task_mut(), &fb, f64::from(c) * period);
+        });
+        if let Err(e) = step {
             error = Some(e.to_string());
             break;
         }
+    }
+    summary.commands = std::mem::take(&mut timeline.commands);
+    if let Some(e) = timeline.error.take() {
+        error.get_or_insert(e);
     }
     // Measure and judge.
     let limits: [(f64, f64); N] =
@@ -306,7 +312,7 @@ pub fn run_n<const N: usize>(s: &Scenario, file: &Path) -> RunResult<N> {
         measure(m, &samples, &limits, &mut summary.metrics);
     }
     summary.criteria = judge(s, &summary.metrics);
-    let st = world.task.stats();
+    let st = world.master.task().stats();
     for (k, v) in [
         ("ticks", st.ticks as f64),
         ("accepted_commands", st.accepted_commands as f64),
@@ -315,8 +321,8 @@ pub fn run_n<const N: usize>(s: &Scenario, file: &Path) -> RunResult<N> {
         ("damping_fallbacks", st.damping_fallbacks as f64),
         ("saturated", st.saturated as f64),
         ("holds", st.holds as f64),
-        ("alpha_g_bound", world.task.constants().alpha_g as f64),
-        ("gravity_gradient_bound", world.task.constants().alpha as f64),
+        ("alpha_g_bound", world.master.task().constants().alpha_g as f64),
+        ("gravity_gradient_bound", world.master.task().constants().alpha as f64),
     ] {
         summary.task.insert(k.to_string(), v);
     }
@@ -330,19 +336,54 @@ pub fn run_n<const N: usize>(s: &Scenario, file: &Path) -> RunResult<N> {
     }
     if error.is_none()
         && !matches!(
-            world.task.status().state,
+            world.master.task().status().state,
             firmware::cartesian::TaskState::Cartesian(_) | firmware::cartesian::TaskState::Joint
         )
         && !matches!(setup.command, Command::Hold)
     {
-        error = Some(format!("the task ended in {:?}", world.task.status().state));
+        error = Some(format!("the task ended in {:?}", world.master.task().status().state));
+    }
+    summary.bus = bus_summary(&world, s);
+    if error.is_none() && summary.bus.cycles_missing_states > 0 {
+        let b = &summary.bus;
+        let lost: u64 = b.controllers.iter().map(|c| c.dropped_no_retransmit).sum();
+        error = Some(format!(
+            "bus: the joints' states missed the master's task in {} of {} cycles ({:?} per joint); {lost} frames were \
+             lost after a lost arbitration or an error because automatic retransmission is {}",
+            b.cycles_missing_states,
+            b.cycles,
+            b.missing_states,
+            if b.auto_retransmit {
+                "on (look for errors or a full queue)"
+            } else {
+                "off"
+            }
+        ));
     }
     summary.joint_ticks = world.now;
     summary.wall_time_s = wall.elapsed().as_secs_f64();
     summary.speed_factor = world.time() / summary.wall_time_s.max(1e-9);
     summary.passed = error.is_none() && summary.criteria.iter().all(|c| c.passed);
     summary.error = error;
-    RunResult { summary, samples }
+    RunResult {
+        summary,
+        samples,
+        bus_timeline: world.bus_timeline(),
+    }
+}
+
+/// Writes the bus timeline (`bus_timeline.csv`, `bus_timeline.png`) into `dir`, if there is one.
+pub fn write_bus_timeline(dir: &Path, events: &[crate::bus::model::BusEvent], name: &str) -> std::io::Result<()> {
+    if events.is_empty() {
+        return Ok(());
+    }
+    crate::record::bus_timeline::write_csv(&dir.join("bus_timeline.csv"), events)?;
+    crate::record::bus_timeline::plot(
+        &dir.join("bus_timeline.png"),
+        events,
+        &format!("{name}: the bus cycle (in-process bus model), cycles laid over each other"),
+    )
+    .map_err(std::io::Error::other)
 }
 
 /// Runs a scenario (any supported preset) and returns its summary; writes `summary.json` and, if
@@ -357,6 +398,7 @@ pub fn run(s: &Scenario, file: &Path, out: Option<&Path>) -> std::io::Result<Sum
                 let mut f = std::io::BufWriter::new(std::fs::File::create(dir.join("trace.csv"))?);
                 write_csv(&mut f, &r.samples)?;
             }
+            write_bus_timeline(dir, &r.bus_timeline, &s.name)?;
         }
         Ok(r.summary)
     }

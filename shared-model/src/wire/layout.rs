@@ -200,7 +200,7 @@ const fn f32s(name: &'static str, start_bit: u16, unit: &'static str, doc: &'sta
     }
 }
 
-const VERSION: Signal = u("version", 0, 8, "protocol version (4)");
+const VERSION: Signal = u("version", 0, 8, "protocol version (5)");
 
 /// The end-to-end CRC of a frame of `frame_len` bytes: its last two bytes, little endian.
 pub fn crc_signal(frame_len: u8) -> Signal {
