@@ -30,6 +30,9 @@ pub fn serve(
     let result = match req.op {
         ParamOp::Read => read(node, ctl.config(), watch, cycle_s, req.param),
         ParamOp::Write => write(ctl, watch, cycle_s, req.param, req.value),
+        // Storing is the node's (`crate::node::JointNode`) with its driver's store; here there
+        // is none.
+        ParamOp::Save => Err(ParamStatus::StorageFailed),
     };
     let (status, value) = match result {
         Ok(v) => (ParamStatus::Ok, v),

@@ -252,6 +252,11 @@ impl PhaseLock {
         self.status
     }
 
+    /// The cycle of the last tick.
+    pub fn status_cycle(&self) -> u16 {
+        self.cycle
+    }
+
     /// The counters.
     pub fn stats(&self) -> &LockStats {
         &self.stats

@@ -24,7 +24,8 @@ use heapless::Deque;
 use shared_model::wire::id::MAX_JOINTS;
 use shared_model::wire::schedule::{SYNC_TIMEOUT_CYCLES, heartbeat_due};
 use shared_model::wire::{
-    CYCLE_US, CommandRx, FaultCode, Frame, Message, MessageId, ParamRequest, RxCounters, SyncStatus, Validator,
+    CYCLE_US, CommandRx, Emergency, FaultCode, Frame, Message, MessageId, ParamOp, ParamRequest, ParamResponse,
+    ParamStatus, RxCounters, SyncStatus, Validator,
 };
 
 use super::frame::{FrameRefusals, Refusal, RxFrame, protocol_id};
@@ -102,6 +103,37 @@ pub struct JointNodeStats {
     pub heartbeats: u32,
     /// Emergency stops from the master (EMCY of node 0) received.
     pub master_emergencies: u32,
+    /// Configurations stored (Save requests that the driver completed).
+    pub saves: u32,
+    /// Frames the CAN controller's receive FIFO lost (reported by the driver).
+    pub rx_overruns: u32,
+    /// Times the CAN controller was bus-off (reported by the driver).
+    pub bus_off: u32,
+}
+
+/// What the driver's CAN controller reports to the node.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ControllerEvent {
+    /// The receive FIFO overflowed: `lost` frames are gone.
+    RxOverrun {
+        /// Frames lost.
+        lost: u32,
+    },
+    /// The controller was bus-off and is back on the bus.
+    BusOffRecovered,
+}
+
+/// A request to store the configuration, for the driver's non-volatile store: the driver
+/// writes it (outside the tick: a flash page erase takes milliseconds) and reports the result
+/// with [`JointNode::handle_save_done`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SaveRequest {
+    /// The node id.
+    pub node_id: u8,
+    /// The configuration to store.
+    pub config: crate::joint::JointConfig,
+    /// The SYNC timeout in cycles (the `SYNC_TIMEOUT` parameter).
+    pub sync_timeout_cycles: u16,
 }
 
 /// What one tick did.
@@ -151,6 +183,8 @@ pub struct JointNode {
     ticks: u32,
     out: JointOutput,
     stats: JointNodeStats,
+    save: Option<(ParamRequest, bool)>,
+    overrun_pending: u32,
 }
 
 impl JointNode {
@@ -175,6 +209,8 @@ impl JointNode {
             ticks: 0,
             out: JointOutput::default(),
             stats: JointNodeStats::default(),
+            save: None,
+            overrun_pending: 0,
         })
     }
 
@@ -259,10 +295,18 @@ impl JointNode {
         // One parameter request per tick, after the control output: a read is a lookup; a write
         // (motor off only) validates the whole configuration (`crate::link::params`).
         if let Some(req) = self.params.pop_front() {
-            let cycle_s = CYCLE_US as f32 * 1e-6;
-            let resp = params::serve(self.id, &mut self.ctl, &mut self.watch, cycle_s, &req);
-            self.tx.push(params::response_frame(self.id, &resp));
-            self.stats.param_responses = self.stats.param_responses.wrapping_add(1);
+            if req.op == ParamOp::Save {
+                self.request_save(req);
+            } else {
+                let cycle_s = CYCLE_US as f32 * 1e-6;
+                let resp = params::serve(self.id, &mut self.ctl, &mut self.watch, cycle_s, &req);
+                self.respond(&resp);
+            }
+        }
+        // A receive FIFO overrun is reported once per cycle at most (phase 0), with the count.
+        if plan.index == 0 && self.overrun_pending > 0 {
+            let lost = core::mem::take(&mut self.overrun_pending);
+            self.notice(FaultCode::NOTICE_RX_OVERRUN, plan.cycle, lost as f32);
         }
         self.synced |= pending.is_some();
         let mut sync_edge = SyncEdge::None;
@@ -306,6 +350,104 @@ impl JointNode {
     /// The next frame for the bus.
     pub fn poll_transmit(&mut self) -> Option<Frame> {
         self.tx.pop()
+    }
+
+    /// The node has started: its boot notice (EMCY `NOTICE_BOOT`) with the board's reset cause
+    /// code, so the master and a monitor see a restart and why (a watchdog reset, say).
+    pub fn report_boot(&mut self, reset_cause: u8) {
+        self.notice(FaultCode::NOTICE_BOOT, 0, f32::from(reset_cause));
+    }
+
+    /// What the CAN controller reports: counted, and on the bus as a notice (a receive overrun
+    /// at the next cycle start with the frames lost, a bus-off recovery at once).
+    pub fn handle_controller(&mut self, e: ControllerEvent) {
+        match e {
+            ControllerEvent::RxOverrun { lost } => {
+                self.stats.rx_overruns = self.stats.rx_overruns.wrapping_add(lost);
+                self.overrun_pending = self.overrun_pending.saturating_add(lost);
+            }
+            ControllerEvent::BusOffRecovered => {
+                self.stats.bus_off = self.stats.bus_off.wrapping_add(1);
+                self.notice(
+                    FaultCode::BUS_OFF_RECOVERED,
+                    self.lock.status_cycle(),
+                    self.stats.bus_off as f32,
+                );
+            }
+        }
+    }
+
+    /// A Save request waiting for the driver's store (taken once).
+    pub fn poll_save(&mut self) -> Option<SaveRequest> {
+        let (_, taken) = self.save.as_mut()?;
+        if *taken {
+            return None;
+        }
+        *taken = true;
+        Some(SaveRequest {
+            node_id: self.id,
+            config: *self.ctl.config(),
+            sync_timeout_cycles: self.watch.timeout_cycles(),
+        })
+    }
+
+    /// The driver's store finished the Save: `Ok(sequence number)` or `Err(())`; the response
+    /// goes out.
+    pub fn handle_save_done(&mut self, result: Result<u32, ()>) {
+        let Some((req, _)) = self.save.take() else { return };
+        let (status, value) = match result {
+            Ok(seq) => {
+                self.stats.saves = self.stats.saves.wrapping_add(1);
+                (ParamStatus::Ok, seq as f32)
+            }
+            Err(()) => (ParamStatus::StorageFailed, f32::NAN),
+        };
+        self.respond(&ParamResponse {
+            seq: req.seq,
+            op: req.op,
+            status,
+            param: req.param,
+            value,
+        });
+    }
+
+    fn request_save(&mut self, req: ParamRequest) {
+        let refuse = |status| ParamResponse {
+            seq: req.seq,
+            op: req.op,
+            status,
+            param: req.param,
+            value: f32::NAN,
+        };
+        if self.ctl.node_state().motor_on() || self.ctl.node_state() == crate::joint::NodeState::Fault {
+            self.respond(&refuse(ParamStatus::NotAllowedInState));
+        } else if self.save.is_some() {
+            // One store at a time: the tool asks again.
+            self.respond(&refuse(ParamStatus::NotAllowedInState));
+        } else {
+            self.save = Some((req, false));
+        }
+    }
+
+    fn respond(&mut self, resp: &ParamResponse) {
+        self.tx.push(params::response_frame(self.id, resp));
+        self.stats.param_responses = self.stats.param_responses.wrapping_add(1);
+    }
+
+    fn notice(&mut self, code: FaultCode, cycle: u16, value: f32) {
+        let report = *self.ctl.report();
+        self.tx.push(
+            Message::Emergency {
+                node: self.id,
+                emcy: Emergency {
+                    code,
+                    state: report.node_state,
+                    cycle,
+                    value,
+                },
+            }
+            .encode(),
+        );
     }
 
     /// The outputs of the last tick.

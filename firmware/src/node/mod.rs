@@ -31,7 +31,9 @@ pub mod received;
 pub mod time;
 
 pub use frame::{FrameFormat, FrameRefusals, Refusal, RxFrame};
-pub use joint::{JointNode, JointNodeConfig, JointNodeError, JointNodeStats, JointOutputs, TickInfo};
+pub use joint::{
+    ControllerEvent, JointNode, JointNodeConfig, JointNodeError, JointNodeStats, JointOutputs, SaveRequest, TickInfo,
+};
 pub use master::{EmergencyNote, MasterNode, MasterNodeConfig, MasterNodeStats};
 pub use received::Received;
 pub use time::Instant;

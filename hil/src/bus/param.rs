@@ -86,6 +86,7 @@ pub fn describe(resp: &ParamResponse) -> String {
     let op = match resp.op {
         ParamOp::Read => "read",
         ParamOp::Write => "write",
+        ParamOp::Save => "save",
     };
     format!("{name} = {} {unit} ({op}: {})", resp.value, resp.status.name())
 }

@@ -97,6 +97,10 @@ pub struct ParamArgs {
     /// How long to wait for each response, ms.
     #[arg(long, default_value_t = 500)]
     pub timeout_ms: u64,
+    /// Then store the joint's configuration in its non-volatile memory (motor off; a flash
+    /// page erase takes up to 40 ms: the wait for this response is at least 1 s).
+    #[arg(long)]
+    pub save: bool,
 }
 
 /// Stuffing model of the calculator.
@@ -200,6 +204,22 @@ fn run_param(a: &ParamArgs) -> Result<()> {
         println!("{}", param::describe(&resp));
         if resp.status != ParamStatus::Ok {
             refused += 1;
+        }
+    }
+    if a.save && refused == 0 {
+        let req = ParamRequest {
+            seq: 0xFF,
+            op: ParamOp::Save,
+            param: ParamId::NODE_ID,
+            value: 0.0,
+        };
+        let resp = param::request(&mut bus, a.node, &req, timeout.max(Duration::from_secs(1)))?;
+        match resp.status {
+            ParamStatus::Ok => println!("saved (store sequence {})", resp.value),
+            s => {
+                println!("save: {}", s.name());
+                refused += 1;
+            }
         }
     }
     if refused > 0 {

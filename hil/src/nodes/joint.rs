@@ -549,6 +549,14 @@ fn run_n<const N: usize>(spec: &NodeSpec, scenario: &Scenario, stop: &AtomicBool
             io.report.sync_missing_tick.get_or_insert(k);
         }
 
+        // A host joint node has no non-volatile store (the board's is
+        // `firmware/boards/param-store`): a Save is answered StorageFailed.
+        for n in nodes.iter_mut() {
+            if n.node.poll_save().is_some() {
+                n.node.handle_save_done(Err(()));
+            }
+        }
+
         // --- 4. What the nodes want on the bus (STATE after phase 0, EMCY, heartbeats,
         // parameter responses), in the order they produced it.
         io.send_all(k, &mut nodes);

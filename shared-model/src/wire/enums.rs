@@ -115,6 +115,9 @@ u8_enum!(
         Read = 0,
         /// Write the value.
         Write = 1,
+        /// Store the whole configuration in the node's non-volatile memory (motor off); the
+        /// parameter field is ignored, the response's value is the store's sequence number.
+        Save = 2,
     }
 );
 
@@ -131,6 +134,8 @@ u8_enum!(
         OutOfRange = 3,
         /// Not allowed in the node's current state (e.g. gains while Enabled).
         NotAllowedInState = 4,
+        /// The node has no non-volatile store, or writing it failed (Save).
+        StorageFailed = 5,
     }
 );
 
@@ -280,6 +285,8 @@ fault_codes!(
     PROTOCOL_VERSION = 3,
     /// The master sent an emergency stop (EMCY from node 0).
     MASTER_EMERGENCY = 4,
+    /// The node's CAN controller was bus-off and is back (the value: bus-off events so far).
+    BUS_OFF_RECOVERED = 5,
     /// |τ| beyond the fault limit.
     OVER_TORQUE = 32,
     /// |θ̇| beyond the fault limit.
@@ -320,6 +327,12 @@ fault_codes!(
     NOTICE_LIMIT_ACTIVE = 96,
     /// Notice: commands are being rejected (see the rejected counter).
     NOTICE_COMMAND_REJECTED = 97,
+    /// Notice: the node has (re)started; the value is its reset cause (board-specific code:
+    /// power-on, pin, watchdog, software, brown-out).
+    NOTICE_BOOT = 98,
+    /// Notice: the CAN controller's receive FIFO overflowed; the value is the frames lost since
+    /// the last notice.
+    NOTICE_RX_OVERRUN = 99,
 );
 
 impl ControlWord {

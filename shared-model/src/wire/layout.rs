@@ -288,7 +288,7 @@ const HEARTBEAT: &[Signal] = &[
 const PARAM_REQUEST: &[Signal] = &[
     VERSION,
     u("seq", 8, 8, "request number, echoed"),
-    e("op", 16, 8, ParamOp::VALUES, "read or write"),
+    e("op", 16, 8, ParamOp::VALUES, "read, write or save"),
     u("param", 24, 16, "parameter number"),
     f32s("value", 40, "", "value to write (SI)"),
 ];
@@ -296,7 +296,7 @@ const PARAM_REQUEST: &[Signal] = &[
 const PARAM_RESPONSE: &[Signal] = &[
     VERSION,
     u("seq", 8, 8, "request number"),
-    e("op", 16, 8, ParamOp::VALUES, "read or write"),
+    e("op", 16, 8, ParamOp::VALUES, "read, write or save"),
     e("status", 24, 8, ParamStatus::VALUES, "result"),
     u("param", 32, 16, "parameter number"),
     f32s("value", 48, "", "value in force (SI)"),
