@@ -91,15 +91,15 @@ pub fn plot(path: &Path, events: &[BusEvent], title: &str) -> Result<(), String>
         .margin(12)
         .x_label_area_size(36)
         .y_label_area_size(110)
-        .build_cartesian_2d(0f64..1000f64, 0f64..n as f64)
+        .build_cartesian_2d(0f64..1000f64, -0.5f64..n as f64 - 0.5)
         .map_err(|e| e.to_string())?;
     let names: Vec<String> = labels.iter().map(|(_, l)| l.clone()).collect();
     c.configure_mesh()
         .x_desc("µs from SYNC's start of frame")
         .y_labels(n)
         .y_label_formatter(&|y| {
-            let i = (*y - 0.5).round();
-            if i >= 0.0 && (i as usize) < names.len() && (*y - 0.5 - i).abs() < 0.01 {
+            let i = y.round();
+            if i >= 0.0 && (i as usize) < names.len() && (*y - i).abs() < 0.01 {
                 names[i as usize].clone()
             } else {
                 String::new()
@@ -116,7 +116,7 @@ pub fn plot(path: &Path, events: &[BusEvent], title: &str) -> Result<(), String>
         let color = if e.outcome == Outcome::Error { RED } else { BLUE };
         let (x0, x1) = (*a as f64 / 1e3, *b as f64 / 1e3);
         c.draw_series(std::iter::once(Rectangle::new(
-            [(x0, row as f64 + 0.15), (x1.max(x0 + 0.5), row as f64 + 0.85)],
+            [(x0, row as f64 - 0.35), (x1.max(x0 + 0.5), row as f64 + 0.35)],
             color.mix(0.15).filled(),
         )))
         .map_err(|e| e.to_string())?;
@@ -125,7 +125,7 @@ pub fn plot(path: &Path, events: &[BusEvent], title: &str) -> Result<(), String>
         (f64::from(PHASE0_OFFSET_US), "phase 0"),
         (f64::from(TASK_START_US), "task start"),
     ] {
-        c.draw_series(LineSeries::new([(x, 0.0), (x, n as f64)], BLACK.stroke_width(1)))
+        c.draw_series(LineSeries::new([(x, -0.5), (x, n as f64 - 0.5)], BLACK.stroke_width(1)))
             .map_err(|e| e.to_string())?
             .label(name);
     }

@@ -344,21 +344,25 @@ pub fn run_n<const N: usize>(s: &Scenario, file: &Path) -> RunResult<N> {
         error = Some(format!("the task ended in {:?}", world.master.task().status().state));
     }
     summary.bus = bus_summary(&world, s);
-    if error.is_none() && summary.bus.cycles_missing_states > 0 {
+    if summary.bus.cycles_missing_states > 0 {
+        // The bus is the first cause: say so before what followed from it.
         let b = &summary.bus;
         let lost: u64 = b.controllers.iter().map(|c| c.dropped_no_retransmit).sum();
-        error = Some(format!(
-            "bus: the joints' states missed the master's task in {} of {} cycles ({:?} per joint); {lost} frames were \
+        let then = error.take().map(|e| format!("; then: {e}")).unwrap_or_default();
+        error = Some(
+            format!(
+                "bus: the joints' states missed the master's task in {} of {} cycles ({:?} per joint); {lost} frames were \
              lost after a lost arbitration or an error because automatic retransmission is {}",
-            b.cycles_missing_states,
-            b.cycles,
-            b.missing_states,
-            if b.auto_retransmit {
-                "on (look for errors or a full queue)"
-            } else {
-                "off"
-            }
-        ));
+                b.cycles_missing_states,
+                b.cycles,
+                b.missing_states,
+                if b.auto_retransmit {
+                    "on (look for errors or a full queue)"
+                } else {
+                    "off"
+                }
+            ) + &then,
+        );
     }
     summary.joint_ticks = world.now;
     summary.wall_time_s = wall.elapsed().as_secs_f64();
