@@ -132,7 +132,11 @@ fn lose_commands(transfer_time_s: Option<f32>) -> Loss {
             let r = out[i].report;
             assert_ne!(r.node_state, NodeState::Fault, "joint {i}: {r:?}");
             assert!(out[i].tau_m_nm.abs() <= cfgs[i].limits.tau_m_max_nm);
-            max_step = max_step.max((out[i].tau_m_nm - prev[i]).abs());
+            // Once parked (brake closed, power stage off) the brake carries the load: the drop
+            // to zero torque is not a switch between laws.
+            if out[i].amplifier_on {
+                max_step = max_step.max((out[i].tau_m_nm - prev[i]).abs());
+            }
             prev[i] = out[i].tau_m_nm;
             if hold_after[i] == u32::MAX && r.node_state == NodeState::Hold {
                 hold_after[i] = t;
@@ -190,7 +194,11 @@ fn glitch(transfer_time_s: Option<f32>) -> (f32, f64, u32) {
         });
         reference.step(&mut |c, o| central.commands(c, o));
         for i in 0..N {
-            max_step = max_step.max((out[i].tau_m_nm - prev[i]).abs());
+            // Once parked (brake closed, power stage off) the brake carries the load: the drop
+            // to zero torque is not a switch between laws.
+            if out[i].amplifier_on {
+                max_step = max_step.max((out[i].tau_m_nm - prev[i]).abs());
+            }
             prev[i] = out[i].tau_m_nm;
         }
         dev = dev.max((rig.plant.state().q - reference.plant.state().q).amax());

@@ -284,9 +284,9 @@ pub mod defaults {
     /// The link balances to within 0.5 mrad of deflection before the brake closes (so it swings
     /// less than about 1 mrad after).
     pub const STANDSTILL_DEFLECTION_RAD: f32 = 5.0e-4;
-    /// A stop brakes at most 3 s after its ramp (a soft joint's link needs seconds to balance:
+    /// A stop brakes at most 1 s after its ramp (a soft joint's link may need longer to balance:
     /// the one-link arm's 0.6 Hz; the LWR's joints settle in about 0.1 s).
-    pub const STOP_SETTLE_MAX_S: f32 = 3.0;
+    pub const STOP_SETTLE_MAX_S: f32 = 1.0;
     /// Spring-applied holding brakes of this size close in 20–50 ms: the motor holds for 50 ms.
     pub const BRAKE_CLOSE_TIME_S: f32 = 0.05;
     /// The fault reaction (no torque feedback) brakes the joint within 0.5 s.

@@ -474,7 +474,11 @@ impl JointController {
                 }
                 let u = u0 + f_wall + f_speed;
                 // Seed 002 eq. 7.3 + 7.76 (= eq. 5.31 with τ_d = u), plus friction feed-forward.
-                let law = u + g.k_bar * (u - self.tau) - g.d_bar_s * self.tau_dot + tau_f;
+                // Friction feed-forward only while the joint runs a commanded motion: a joint that
+                // holds or stops lets friction help (compensating Coulomb friction near θ̇ = 0
+                // makes the held joint hunt in a limit cycle, and no brake could close on it).
+                let tau_ff = if state == NodeState::Enabled { tau_f } else { 0.0 };
+                let law = u + g.k_bar * (u - self.tau) - g.d_bar_s * self.tau_dot + tau_ff;
                 // Bumpless transfer: at a switch, the offset δu with (1 + K̄_τ) δu = τ_m,prev − law
                 // makes τ_m continue from the last applied torque; it ramps to zero (δu/n a tick,
                 // the first step on the switch tick).
