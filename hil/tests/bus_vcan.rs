@@ -145,7 +145,7 @@ fn hil_bus_monitor_decodes_live_traffic_and_names_refusals() {
             "monitor",
             &iface,
             "--count",
-            &(frames.len() + 2).to_string(),
+            &(frames.len() + 5).to_string(),
             "--seconds",
             "30",
         ])
@@ -167,11 +167,31 @@ fn hil_bus_monitor_decodes_live_traffic_and_names_refusals() {
     bad.data[0] = 9;
     shared_model::wire::crc::seal(bad.id, &mut bad.data[..usize::from(bad.len)]);
     tx.send(&bad).unwrap();
+    // Frames that are not the protocol's: an RTR on SYNC's id, a 29-bit id whose low 11 bits are
+    // SYNC's, a classic frame on the command id. The monitor shows them, it does not exit.
+    use firmware::node::FrameFormat;
+    use hil::bus::BusFrame;
+    tx.send_raw(&BusFrame::raw(0x010, false, FrameFormat::Remote, &[]))
+        .unwrap();
+    tx.send_raw(&BusFrame::raw(
+        0x1234_0010,
+        true,
+        FrameFormat::Fd { brs: true },
+        &[5, 1, 0, 0],
+    ))
+    .unwrap();
+    tx.send_raw(&BusFrame::raw(
+        0x100,
+        false,
+        FrameFormat::Classic,
+        &[1, 2, 3, 4, 5, 6, 7, 8],
+    ))
+    .unwrap();
     let out = monitor.wait_with_output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let text = String::from_utf8_lossy(&out.stdout);
     let lines: Vec<&str> = text.lines().collect();
-    assert_eq!(lines.len(), frames.len() + 2, "{text}");
+    assert_eq!(lines.len(), frames.len() + 5, "{text}");
     assert!(
         lines[0].contains("GAINS group=0 cycle=100") && lines[0].contains("J7 K=3500"),
         "{}",
@@ -200,6 +220,23 @@ fn hil_bus_monitor_decodes_live_traffic_and_names_refusals() {
         "{}",
         lines[11]
     );
+    assert!(
+        lines[12].contains("RTR") && lines[12].contains("REFUSED remote"),
+        "{}",
+        lines[12]
+    );
+    assert!(
+        lines[13].contains("12340010") && lines[13].contains("REFUSED 29-bit"),
+        "{}",
+        lines[13]
+    );
+    assert!(
+        lines[14].contains("classic") && lines[14].contains("REFUSED classic"),
+        "{}",
+        lines[14]
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("0 dropped by the kernel"), "{err}");
 }
 
 /// `hil bus param` against a joint on vcan0: the joint's side is its `firmware::node::JointNode`

@@ -5,16 +5,16 @@
 //! `scripts/vcan-vm` provides vcan0 on machines whose kernel lacks CAN.
 
 use std::io;
-use std::os::fd::AsFd;
+use std::os::fd::{AsFd, AsRawFd};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use embedded_can::{ExtendedId, Id, StandardId};
 use firmware::node::FrameFormat;
 use nix::poll::{PollFd, PollFlags, PollTimeout, poll};
+use nix::sys::socket::{ControlMessageOwned, MsgFlags, recvmsg};
 use socketcan::id::FdFlags;
 use socketcan::{
-    CanAnyFrame, CanDataFrame, CanFdFrame, CanFdSocket, CanRemoteFrame, EmbeddedFrame, Frame as _, Socket,
-    SocketOptions,
+    CanAnyFrame, CanDataFrame, CanFdFrame, CanFdSocket, CanRemoteFrame, EmbeddedFrame, Socket, SocketOptions,
 };
 
 use super::{BusFrame, FdTransport, Frame, RxFrame, TransportError};
@@ -23,6 +23,7 @@ use super::{BusFrame, FdTransport, Frame, RxFrame, TransportError};
 pub struct SocketCanTransport {
     sock: CanFdSocket,
     iface: String,
+    dropped: u32,
 }
 
 fn io_err(context: impl Into<String>) -> impl FnOnce(io::Error) -> TransportError {
@@ -38,15 +39,28 @@ impl SocketCanTransport {
         sock.set_nonblocking(true).map_err(io_err("set non-blocking"))?;
         sock.set_recv_timestamp(true)
             .map_err(io_err("enable receive timestamps"))?;
+        nix::sys::socket::setsockopt(&sock, nix::sys::socket::sockopt::RxqOvfl, &1).map_err(|e| {
+            TransportError::Io {
+                context: "enable the drop counter (SO_RXQ_OVFL)".into(),
+                source: io::Error::from(e),
+            }
+        })?;
         Ok(SocketCanTransport {
             sock,
             iface: iface.to_string(),
+            dropped: 0,
         })
     }
 
     /// The interface name.
     pub fn iface(&self) -> &str {
         &self.iface
+    }
+
+    /// Frames the kernel dropped for this socket because its receive queue was full (this
+    /// reader did not keep up), as of the last frame read.
+    pub fn dropped(&self) -> u32 {
+        self.dropped
     }
 
     /// Receive only frames whose identifier matches one of the (id, mask) pairs
@@ -120,34 +134,77 @@ impl FdTransport for SocketCanTransport {
     }
 
     fn try_recv(&mut self) -> Result<Option<RxFrame>, TransportError> {
-        let (any, ts) = match self.sock.read_frame_with_timestamp() {
-            Ok(x) => x,
-            Err(e) if e.kind() == io::ErrorKind::WouldBlock => return Ok(None),
-            Err(e) => {
-                return Err(TransportError::Io {
-                    context: format!("receive on {}", self.iface),
-                    source: e,
-                });
+        // recvmsg with the kernel's receive timestamp and the socket's drop counter
+        // (SO_RXQ_OVFL): every kind of frame is delivered, for the node to refuse.
+        let mut buf = [0u8; CANFD_MTU];
+        let mut cmsg = nix::cmsg_space!(nix::sys::time::TimeVal, u32);
+        let fd = self.sock.as_raw_fd();
+        let (n, ts, drops) = {
+            let mut iov = [std::io::IoSliceMut::new(&mut buf)];
+            let msg = match recvmsg::<()>(fd, &mut iov, Some(&mut cmsg), MsgFlags::MSG_DONTWAIT) {
+                Ok(m) => m,
+                Err(nix::errno::Errno::EAGAIN | nix::errno::Errno::EINTR) => return Ok(None),
+                Err(e) => {
+                    return Err(TransportError::Io {
+                        context: format!("receive on {}", self.iface),
+                        source: io::Error::from(e),
+                    });
+                }
+            };
+            let (mut ts, mut drops) = (None, None);
+            if let Ok(cmsgs) = msg.cmsgs() {
+                for c in cmsgs {
+                    match c {
+                        ControlMessageOwned::ScmTimestamp(tv) => {
+                            ts = Some(tv.tv_sec() as u64 * 1_000_000 + tv.tv_usec() as u64);
+                        }
+                        ControlMessageOwned::RxqOvfl(d) => drops = Some(d),
+                        _ => {}
+                    }
+                }
             }
+            (msg.bytes, ts, drops)
         };
-        // Every kind of frame is delivered: the node refuses what the protocol has no use for.
-        let frame = match &any {
-            CanAnyFrame::Fd(f) => BusFrame::raw(
-                f.raw_id(),
-                f.is_extended(),
-                FrameFormat::Fd { brs: f.is_brs() },
-                f.data(),
-            ),
-            CanAnyFrame::Normal(f) => BusFrame::raw(f.raw_id(), f.is_extended(), FrameFormat::Classic, f.data()),
-            CanAnyFrame::Remote(f) => BusFrame::raw(f.raw_id(), f.is_extended(), FrameFormat::Remote, &[]),
-            CanAnyFrame::Error(f) => BusFrame::raw(f.raw_id(), false, FrameFormat::Error, &[]),
+        if let Some(d) = drops {
+            self.dropped = self.dropped.max(d);
+        }
+        let Some(frame) = parse_raw(&buf[..n]) else {
+            return Err(TransportError::NotData(format!("{n}-byte read")));
         };
         Ok(Some(RxFrame {
             frame,
-            timestamp_us: micros_since_epoch(ts),
+            timestamp_us: ts.unwrap_or_else(|| micros_since_epoch(SystemTime::now())),
         }))
     }
 }
+
+/// A `struct canfd_frame` (72 bytes) or `struct can_frame` (16 bytes) as the kernel delivers it.
+fn parse_raw(b: &[u8]) -> Option<BusFrame> {
+    const EFF: u32 = 0x8000_0000;
+    const RTR: u32 = 0x4000_0000;
+    const ERR: u32 = 0x2000_0000;
+    const CANFD_BRS: u8 = 0x01;
+    let word = u32::from_ne_bytes(b.get(..4)?.try_into().ok()?);
+    let extended = word & EFF != 0;
+    let id = if extended { word & 0x1FFF_FFFF } else { word & 0x7FF };
+    let len = usize::from(*b.get(4)?);
+    let format = if word & ERR != 0 {
+        FrameFormat::Error
+    } else if b.len() == CANFD_MTU {
+        FrameFormat::Fd {
+            brs: b.get(5).is_some_and(|f| f & CANFD_BRS != 0),
+        }
+    } else if word & RTR != 0 {
+        FrameFormat::Remote
+    } else {
+        FrameFormat::Classic
+    };
+    let data = b.get(8..8 + len.min(b.len().saturating_sub(8)))?;
+    Some(BusFrame::raw(id, extended, format, data))
+}
+
+/// `sizeof(struct canfd_frame)`.
+const CANFD_MTU: usize = 72;
 
 impl SocketCanTransport {
     /// Sends any data or remote frame (FD or classic, 11- or 29-bit identifier): for tools that

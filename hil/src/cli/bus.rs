@@ -363,10 +363,22 @@ fn run_monitor(a: &MonitorArgs) -> Result<()> {
                 c.stale,
                 c.decode_error
             );
+            if t.dropped() > 0 {
+                eprintln!(
+                    "# the kernel dropped {} frames this monitor did not read in time",
+                    t.dropped()
+                );
+            }
             stats = monitor::Stats::default();
             window_start = Instant::now();
         }
     }
+    // The frames the kernel dropped because this reader fell behind (its socket's receive queue
+    // was full): the traffic shown is complete only if this is 0.
+    eprintln!(
+        "# {seen} frames shown; {} dropped by the kernel (the monitor did not keep up)",
+        t.dropped()
+    );
     Ok(())
 }
 
